@@ -1,0 +1,28 @@
+"""The clips shipped in the repository's motions/ folder, found by short name."""
+
+import os
+from pathlib import Path
+
+MOTIONS_DIR = Path(os.environ.get("MIMICLAB_MOTIONS", Path(__file__).parents[2] / "motions"))
+
+
+def shipped_motions() -> dict[str, Path]:
+    """Short name ("walk") -> clip file, for every humanoid3d_*.txt in motions/."""
+    return {
+        p.stem.removeprefix("humanoid3d_"): p for p in sorted(MOTIONS_DIR.glob("humanoid3d_*.txt"))
+    }
+
+
+def motion_path(name_or_path: str | os.PathLike) -> Path:
+    """A shipped clip's short name ("walk", "humanoid3d_walk") or a path to a clip file."""
+    path = Path(name_or_path)
+    if path.is_file():
+        return path
+    shipped = shipped_motions()
+    name = str(name_or_path).removeprefix("humanoid3d_").removesuffix(".txt")
+    if name in shipped:
+        return shipped[name]
+    raise FileNotFoundError(
+        f"no motion {str(name_or_path)!r}: not a file, and not a shipped clip "
+        f"({', '.join(shipped)})"
+    )
