@@ -107,7 +107,9 @@ class Character:
             if j.type == "none":
                 qvel[..., d : d + 3] = vel[..., o : o + 3] @ C_MAT.T
                 root_rot = quat.to_matrix(pose[..., o + 3 : o + 7])
-                qvel[..., d + 3 : d + 6] = np.einsum("...ji,...j->...i", root_rot, vel[..., o + 3 : o + 6])
+                qvel[..., d + 3 : d + 6] = np.einsum(
+                    "...ji,...j->...i", root_rot, vel[..., o + 3 : o + 6]
+                )
             elif j.type == "spherical":
                 angles = qpos[..., self._qpos_adr[j.id] : self._qpos_adr[j.id] + 3]
                 qvel[..., d : d + 3] = euler.angvel_to_rates(angles, vel[..., o : o + 3])
@@ -128,9 +130,13 @@ class Character:
                 vel[..., o : o + 3] = qvel[..., d : d + 3] @ C_MAT
                 q_clip = quat.multiply(quat.conjugate(C_QUAT), qpos[..., a + 3 : a + 7])
                 root_rot = quat.to_matrix(quat.normalize(q_clip))
-                vel[..., o + 3 : o + 6] = np.einsum("...ij,...j->...i", root_rot, qvel[..., d + 3 : d + 6])
+                vel[..., o + 3 : o + 6] = np.einsum(
+                    "...ij,...j->...i", root_rot, qvel[..., d + 3 : d + 6]
+                )
             elif j.type == "spherical":
-                vel[..., o : o + 3] = euler.rates_to_angvel(qpos[..., a : a + 3], qvel[..., d : d + 3])
+                vel[..., o : o + 3] = euler.rates_to_angvel(
+                    qpos[..., a : a + 3], qvel[..., d : d + 3]
+                )
             else:
                 vel[..., o] = qvel[..., d]
         return vel

@@ -50,19 +50,45 @@ def build_mjcf(skeleton: Skeleton, timestep: float = TIMESTEP) -> str:
     ET.SubElement(visual, "global", offwidth="1920", offheight="1080")
 
     asset = ET.SubElement(root, "asset")
-    ET.SubElement(asset, "texture", name="grid", type="2d", builtin="checker", width="512",
-                  height="512", rgb1=".32 .36 .42", rgb2=".26 .29 .34")
-    ET.SubElement(asset, "material", name="grid", texture="grid", texrepeat="1 1",
-                  texuniform="true", reflectance=".1")
-    ET.SubElement(asset, "texture", name="sky", type="skybox", builtin="gradient",
-                  rgb1=".55 .65 .8", rgb2=".1 .12 .16", width="256", height="256")
+    ET.SubElement(
+        asset,
+        "texture",
+        name="grid",
+        type="2d",
+        builtin="checker",
+        width="512",
+        height="512",
+        rgb1=".32 .36 .42",
+        rgb2=".26 .29 .34",
+    )
+    ET.SubElement(
+        asset,
+        "material",
+        name="grid",
+        texture="grid",
+        texrepeat="1 1",
+        texuniform="true",
+        reflectance=".1",
+    )
+    ET.SubElement(
+        asset,
+        "texture",
+        name="sky",
+        type="skybox",
+        builtin="gradient",
+        rgb1=".55 .65 .8",
+        rgb2=".1 .12 .16",
+        width="256",
+        height="256",
+    )
 
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "geom", friction=f"{FRICTION:.9g} 0.005 0.0001", condim="3")
 
     world = ET.SubElement(root, "worldbody")
-    ET.SubElement(world, "light", name="sun", pos="0 0 6", dir="0 0 -1", directional="true",
-                  castshadow="true")
+    ET.SubElement(
+        world, "light", name="sun", pos="0 0 6", dir="0 0 -1", directional="true", castshadow="true"
+    )
     ET.SubElement(world, "geom", name="ground", type="plane", size="0 0 1", material="grid")
 
     elements: dict[int, ET.Element] = {}
@@ -77,11 +103,18 @@ def build_mjcf(skeleton: Skeleton, timestep: float = TIMESTEP) -> str:
             ET.SubElement(body, "freejoint", name=j.name)
         elif j.type == "spherical":
             for axis in "xyz":
-                ET.SubElement(body, "joint", name=f"{j.name}_{axis}", type="hinge",
-                              axis=HINGE_AXES[axis])
+                ET.SubElement(
+                    body, "joint", name=f"{j.name}_{axis}", type="hinge", axis=HINGE_AXES[axis]
+                )
         elif j.type == "revolute":
-            ET.SubElement(body, "joint", name=j.name, type="hinge", axis="0 0 1",
-                          range=_fmt((j.lim_low[0], j.lim_high[0])))
+            ET.SubElement(
+                body,
+                "joint",
+                name=j.name,
+                type="hinge",
+                axis="0 0 1",
+                range=_fmt((j.lim_low[0], j.lim_high[0])),
+            )
         _add_body_shape(body, skeleton.bodies[j.id])
 
     actuators = ET.SubElement(root, "actuator")
@@ -91,8 +124,15 @@ def build_mjcf(skeleton: Skeleton, timestep: float = TIMESTEP) -> str:
         names = [f"{j.name}_{a}" for a in "xyz"] if j.type == "spherical" else [j.name]
         for name in names:
             # Per-hinge torque bound; DeepMimic clamps the norm of a spherical joint's torque.
-            ET.SubElement(actuators, "position", name=name, joint=name, kp=f"{j.kp:.9g}",
-                          kv=f"{j.kd:.9g}", forcerange=_fmt((-j.torque_limit, j.torque_limit)))
+            ET.SubElement(
+                actuators,
+                "position",
+                name=name,
+                joint=name,
+                kp=f"{j.kp:.9g}",
+                kv=f"{j.kd:.9g}",
+                forcerange=_fmt((-j.torque_limit, j.torque_limit)),
+            )
 
     ET.indent(root)
     return ET.tostring(root, encoding="unicode")
@@ -102,17 +142,33 @@ def _add_body_shape(body: ET.Element, b) -> None:
     rgba = _fmt(b.color)
     attach = b.attach
     if b.shape == "sphere":
-        ET.SubElement(body, "geom", name=b.name, type="sphere", size=f"{b.params[0] / 2:.9g}",
-                      pos=_fmt(attach), rgba=rgba)
+        ET.SubElement(
+            body,
+            "geom",
+            name=b.name,
+            type="sphere",
+            size=f"{b.params[0] / 2:.9g}",
+            pos=_fmt(attach),
+            rgba=rgba,
+        )
     elif b.shape == "capsule":
         r, half = b.params[0] / 2, b.params[1] / 2  # the segment runs along body y
         ends = (attach[0], attach[1] - half, attach[2], attach[0], attach[1] + half, attach[2])
-        ET.SubElement(body, "geom", name=b.name, type="capsule", size=f"{r:.9g}",
-                      fromto=_fmt(ends), rgba=rgba)
+        ET.SubElement(
+            body, "geom", name=b.name, type="capsule", size=f"{r:.9g}", fromto=_fmt(ends), rgba=rgba
+        )
     elif b.shape == "box":
-        ET.SubElement(body, "geom", name=b.name, type="box", size=_fmt(p / 2 for p in b.params),
-                      pos=_fmt(attach), rgba=rgba)
+        ET.SubElement(
+            body,
+            "geom",
+            name=b.name,
+            type="box",
+            size=_fmt(p / 2 for p in b.params),
+            pos=_fmt(attach),
+            rgba=rgba,
+        )
     else:
         raise ValueError(f"body {b.name}: unknown shape {b.shape!r}")
-    ET.SubElement(body, "inertial", pos=_fmt(attach), mass=f"{b.mass:.9g}",
-                  diaginertia=_fmt(b.inertia()))
+    ET.SubElement(
+        body, "inertial", pos=_fmt(attach), mass=f"{b.mass:.9g}", diaginertia=_fmt(b.inertia())
+    )

@@ -3,9 +3,9 @@
 import argparse
 import sys
 
-from mimic.cli import motion
+from mimic.cli import job, motion
 
-COMMAND_GROUPS = [motion]
+COMMAND_GROUPS = [motion, job]
 
 
 def build_parser() -> argparse.ArgumentParser:

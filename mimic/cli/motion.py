@@ -22,8 +22,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     render = cmds.add_parser("render", help="play a clip kinematically into an MP4")
     render.add_argument("file", help="clip file, or a shipped clip's name")
     render.add_argument("-o", "--out", required=True, help="output .mp4 path")
-    render.add_argument("--seconds", type=float, default=None,
-                        help="length of the video (default: one clip length)")
+    render.add_argument(
+        "--seconds", type=float, default=None, help="length of the video (default: one clip length)"
+    )
     render.add_argument("--size", default="480x480", help="WxH, even numbers (default 480x480)")
     render.add_argument("--fps", type=float, default=30.0)
     render.add_argument("--shadows", action="store_true", help="shadows (~4x slower on CPU)")
@@ -50,7 +51,10 @@ def motion_facts(m: Motion) -> dict:
         "frames": m.num_frames,
         "duration_s": round(m.duration, 6),
         "frame_durations_s": sorted({round(float(d), 6) for d in durations}),
-        "root_height_m": {"min": round(float(root_y.min()), 4), "max": round(float(root_y.max()), 4)},
+        "root_height_m": {
+            "min": round(float(root_y.min()), 4),
+            "max": round(float(root_y.max()), 4),
+        },
         "cycle_offset_m": [round(float(v), 4) for v in m.cycle_offset] if m.is_cyclic else None,
     }
 
@@ -87,17 +91,22 @@ def _render(args: argparse.Namespace) -> int:
     if not str(args.out).endswith(".mp4"):
         raise CommandError(f"--out must name an .mp4 file, got {args.out!r}")
     try:
-        settings = RenderSettings(width=width, height=height, shadows=args.shadows,
-                                  reflections=args.reflections)
+        settings = RenderSettings(
+            width=width, height=height, shadows=args.shadows, reflections=args.reflections
+        )
     except ValueError as e:
         raise CommandError(str(e)) from None
     with tqdm(total=None, unit="frame", desc=f"render {motion.name}", file=sys.stderr) as bar:
+
         def progress(done: int, total: int) -> None:
             bar.total = total
             bar.update(done - bar.n)
 
-        result = render_motion(motion, args.out, args.seconds, settings, fps=args.fps,
-                               progress=progress)
-    print(f"wrote {result['path']} ({result['frames']} frames, {result['width']}x"
-          f"{result['height']}, {result['bytes'] / 1024:.0f} KiB)")
+        result = render_motion(
+            motion, args.out, args.seconds, settings, fps=args.fps, progress=progress
+        )
+    print(
+        f"wrote {result['path']} ({result['frames']} frames, {result['width']}x"
+        f"{result['height']}, {result['bytes'] / 1024:.0f} KiB)"
+    )
     return 0

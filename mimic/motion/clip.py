@@ -73,7 +73,9 @@ class Motion:
         else:
             cycles = np.zeros_like(t)
             local = np.clip(t, 0.0, self.duration)
-        i = np.clip(np.searchsorted(self.frame_times, local, side="right") - 1, 0, self.num_frames - 2)
+        i = np.clip(
+            np.searchsorted(self.frame_times, local, side="right") - 1, 0, self.num_frames - 2
+        )
         dt = self.frame_times[i + 1] - self.frame_times[i]
         alpha = np.clip((local - self.frame_times[i]) / dt, 0.0, 1.0)
         return cycles, i, alpha, local

@@ -4,6 +4,7 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
+import imageio.v2 as imageio
 import mujoco
 import numpy as np
 
@@ -21,9 +22,11 @@ def render_motion(
     fps: float = 30.0,
     character: Character | None = None,
     progress: Callable[[int, int], None] | None = None,
+    poster: str | os.PathLike | None = None,
 ) -> dict:
     """Pose the character along the clip at `fps` for `seconds` (default: one clip length)
-    and write an MP4. `progress(done, total)` is called after every frame."""
+    and write an MP4, and optionally its middle frame as a PNG poster. `progress(done,
+    total)` is called after every frame."""
     seconds = motion.duration if seconds is None else float(seconds)
     if not np.isfinite(seconds) or seconds <= 0:
         raise ValueError(f"seconds must be a positive number, got {seconds}")
@@ -35,12 +38,26 @@ def render_motion(
     times = np.arange(n) / fps
     qpos = character.pose_to_qpos(motion.sample_pose(times))
     out = Path(out)
-    with SceneRenderer(model, settings) as renderer, Mp4Writer(out, settings.width, settings.height, fps) as video:
+    with (
+        SceneRenderer(model, settings) as renderer,
+        Mp4Writer(out, settings.width, settings.height, fps) as video,
+    ):
         for k in range(n):
             data.qpos[:] = qpos[k]
             mujoco.mj_kinematics(model, data)
-            video.write(renderer.render(data))
+            frame = renderer.render(data)
+            video.write(frame)
+            if poster is not None and k == n // 2:
+                imageio.imwrite(poster, frame)
             if progress:
                 progress(k + 1, n)
-    return {"path": str(out), "frames": n, "fps": fps, "seconds": n / fps,
-            "width": settings.width, "height": settings.height, "bytes": out.stat().st_size}
+    return {
+        "path": str(out),
+        "poster": str(poster) if poster is not None else None,
+        "frames": n,
+        "fps": fps,
+        "seconds": n / fps,
+        "width": settings.width,
+        "height": settings.height,
+        "bytes": out.stat().st_size,
+    }

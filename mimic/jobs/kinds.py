@@ -1,0 +1,54 @@
+"""The registry of job kinds: name -> config model + the dotted path of its run function.
+
+A run function has the signature `run(config, ctx: JobContext) -> dict` (the result) and
+lives in the engine; see mimic/jobs/runner.py for the context it gets.
+"""
+
+from dataclasses import dataclass
+from importlib import import_module
+from typing import Any
+
+from pydantic import BaseModel, ValidationError
+
+from mimic.jobs.render import RenderConfig
+
+
+@dataclass(frozen=True)
+class JobKind:
+    name: str
+    description: str
+    config_model: type[BaseModel]
+    run_path: str  # "package.module:function", imported when the job runs
+
+    def run_function(self):
+        module, func = self.run_path.split(":")
+        return getattr(import_module(module), func)
+
+
+_KINDS = [
+    JobKind(
+        "render",
+        "Kinematic playback of a motion clip to an MP4",
+        RenderConfig,
+        "mimic.jobs.render:run",
+    ),
+]
+
+
+def job_kinds() -> dict[str, JobKind]:
+    return {k.name: k for k in _KINDS}
+
+
+def get_kind(name: str) -> JobKind:
+    kinds = job_kinds()
+    if name not in kinds:
+        raise KeyError(f"unknown job kind {name!r}; known kinds: {', '.join(kinds)}")
+    return kinds[name]
+
+
+def validate_config(kind: str, config: dict[str, Any]) -> BaseModel:
+    """The validated config model; raises KeyError (kind) or pydantic.ValidationError."""
+    return get_kind(kind).config_model.model_validate(config)
+
+
+__all__ = ["JobKind", "ValidationError", "get_kind", "job_kinds", "validate_config"]
