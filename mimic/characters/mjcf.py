@@ -43,7 +43,9 @@ def hinge_names(skeleton: Skeleton) -> list[str]:
 def build_mjcf(skeleton: Skeleton, timestep: float = TIMESTEP) -> str:
     root = ET.Element("mujoco", model=skeleton.name)
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    ET.SubElement(root, "option", timestep=f"{timestep:.9g}", integrator="implicitfast")
+    ET.SubElement(
+        root, "option", timestep=f"{timestep:.9g}", gravity="0 0 -9.8", integrator="implicitfast"
+    )
     ET.SubElement(root, "size", memory="4M")
     visual = ET.SubElement(root, "visual")
     ET.SubElement(visual, "headlight", ambient=".4 .4 .4", diffuse=".6 .6 .6")
