@@ -11,6 +11,7 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 
 from mimic.jobs.render import RenderConfig
+from mimic.jobs.synthetic import SyntheticConfig
 
 
 @dataclass(frozen=True)
@@ -31,6 +32,12 @@ _KINDS = [
         "Kinematic playback of a motion clip to an MP4",
         RenderConfig,
         "mimic.jobs.render:run",
+    ),
+    JobKind(
+        "synthetic",
+        "Service diagnostic: a deterministic SGD fit that logs, checkpoints and resumes",
+        SyntheticConfig,
+        "mimic.jobs.synthetic:run",
     ),
 ]
 
