@@ -7,9 +7,14 @@ world_mujoco = C · world_clip with C = +90° about x, so clip (x, y, z) -> MuJo
 Local joint rotations are therefore identical in both conventions.
 
 Joints: spherical joints are three hinges (local x, y, z; see euler.py) so that the PD control
-can be MuJoCo position actuators whose damping the implicitfast integrator treats implicitly,
-all inside mj_step. Revolute joints are limited hinges. Bodies carry Bullet's explicit
-inertias (capsules by their bounding box, as Bullet computes them).
+runs inside mj_step: per hinge, a position actuator gives the stiffness term
+clamp(Kp·(θ* − θ), ±TorqueLim) and the joint's damping Kd gives −Kd·θ̇. MuJoCo's implicitfast
+integrator treats joint damping implicitly, which keeps the light feet and hands stable at
+1/240 s; damping inside a force-clamped actuator (kv) loses that whenever the clamp is active
+and diverges within 0.1 s at 1/240 s (bench/physics.py shows the rates). DeepMimic instead
+clamps the sum of both terms of its stable PD; the torque limit here binds the stiffness
+term only. Revolute joints are limited hinges. Bodies carry Bullet's explicit inertias
+(capsules by their bounding box, as Bullet computes them).
 """
 
 import xml.etree.ElementTree as ET
@@ -19,8 +24,8 @@ from mimic.characters.skeleton import Skeleton
 # Bullet multiplies the two friction coefficients (0.9 character × 0.9 ground); MuJoCo takes
 # the maximum of the pair, so every geom carries the product.
 FRICTION = 0.9 * 0.9
-# DeepMimic's scene runs physics at 1/1200 s under a stable-PD controller. Position actuators
-# with implicit damping stay stable at the 1/240 s step of pybullet's port (8 per 30 Hz action).
+# DeepMimic's scene runs physics at 1/1200 s under a stable-PD controller. The PD here, with
+# implicit joint damping, is stable at the 1/240 s step of pybullet's port (8 per 30 Hz action).
 TIMESTEP = 1.0 / 240.0
 HINGE_AXES = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}
 
@@ -106,7 +111,12 @@ def build_mjcf(skeleton: Skeleton, timestep: float = TIMESTEP) -> str:
         elif j.type == "spherical":
             for axis in "xyz":
                 ET.SubElement(
-                    body, "joint", name=f"{j.name}_{axis}", type="hinge", axis=HINGE_AXES[axis]
+                    body,
+                    "joint",
+                    name=f"{j.name}_{axis}",
+                    type="hinge",
+                    axis=HINGE_AXES[axis],
+                    damping=f"{j.kd:.9g}",
                 )
         elif j.type == "revolute":
             ET.SubElement(
@@ -116,6 +126,7 @@ def build_mjcf(skeleton: Skeleton, timestep: float = TIMESTEP) -> str:
                 type="hinge",
                 axis="0 0 1",
                 range=_fmt((j.lim_low[0], j.lim_high[0])),
+                damping=f"{j.kd:.9g}",
             )
         _add_body_shape(body, skeleton.bodies[j.id])
 
@@ -132,7 +143,6 @@ def build_mjcf(skeleton: Skeleton, timestep: float = TIMESTEP) -> str:
                 name=name,
                 joint=name,
                 kp=f"{j.kp:.9g}",
-                kv=f"{j.kd:.9g}",
                 forcerange=_fmt((-j.torque_limit, j.torque_limit)),
             )
 

@@ -84,7 +84,8 @@ def test_joint_limits_gains_and_torque_bounds(character):
         name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, a)
         j = sk.joint(name.rsplit("_", 1)[0] if name[-2:] in ("_x", "_y", "_z") else name)
         assert m.actuator_gainprm[a, 0] == pytest.approx(j.kp)  # position actuator: kp
-        assert m.actuator_biasprm[a, 2] == pytest.approx(-j.kd)  # and kv
+        assert m.actuator_biasprm[a, 2] == 0.0  # damping sits on the joint, not in the clamp
+        assert m.dof_damping[m.jnt_dofadr[m.actuator_trnid[a, 0]]] == pytest.approx(j.kd)
         assert m.actuator_forcerange[a] == pytest.approx([-j.torque_limit, j.torque_limit])
     assert sk.joint("chest").kp == 1000 and sk.joint("neck").kd == 10
     assert sk.joint("right_ankle").torque_limit == 90
@@ -265,3 +266,24 @@ def test_frame_conversion_puts_clip_up_on_mujoco_z(character):
     root, head = data.xpos[1], data.xpos[body(character.model, "neck")]
     assert root[2] == pytest.approx(m.poses[0, 1])  # clip height -> MuJoCo z
     assert head[2] - root[2] > 0.4
+
+
+@pytest.mark.parametrize("contacts", [True, False])
+def test_pd_control_is_stable_at_the_default_time_step(character, contacts):
+    """Random targets for 3 s at 1/240 s: the light feet and hands must not diverge (they did
+    while the damping sat inside the force-clamped actuators)."""
+    m, rng = character.model, np.random.default_rng(0)
+    d = mujoco.MjData(m)
+    pose = load_motion(motion_path("walk")).sample_pose(0.0)
+    d.qpos[:] = character.pose_to_qpos(pose)
+    d.qpos[2] += 0.01
+    if not contacts:
+        m = mujoco.MjModel.from_xml_string(build_mjcf(character.skeleton))
+        m.opt.disableflags |= (
+            mujoco.mjtDisableBit.mjDSBL_CONTACT | mujoco.mjtDisableBit.mjDSBL_GRAVITY
+        )
+    for _ in range(12):  # a new random target every 0.25 s
+        d.ctrl[:] = d.qpos[7:] + rng.uniform(-1.0, 1.0, m.nu)
+        mujoco.mj_step(m, d, nstep=60)
+        assert np.isfinite(d.qacc).all()
+        assert np.abs(d.qvel).max() < 100.0
