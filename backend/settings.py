@@ -1,0 +1,72 @@
+"""Service settings from the environment: embedded defaults, PostgreSQL/Redis by URL.
+
+Embedded (nothing set): SQLite in WAL mode and a filesystem Celery transport, both under
+$MIMICLAB_HOME (default ~/.mimiclab). DATABASE_URL and BROKER_URL switch to a server database
+and broker; every other knob is MIMICLAB_<NAME>.
+"""
+
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import AliasChoices, Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    model_config = SettingsConfigDict(env_prefix="MIMICLAB_", extra="ignore")
+
+    home: Path = Field(default_factory=lambda: Path.home() / ".mimiclab")
+    host: str = "127.0.0.1"
+    port: int = 8000
+    database_url: str | None = Field(
+        None, validation_alias=AliasChoices("DATABASE_URL", "MIMICLAB_DATABASE_URL")
+    )
+    broker_url: str | None = Field(
+        None, validation_alias=AliasChoices("BROKER_URL", "MIMICLAB_BROKER_URL")
+    )
+    queue: str = "mimiclab"
+
+    # worker: supervision of `mimic job run` subprocesses
+    poll_interval_s: float = Field(0.5, gt=0, description="supervisor loop: ingest, heartbeat")
+    heartbeat_stale_s: float = Field(60.0, gt=0, description="running job lost after")
+    reconcile_interval_s: float = Field(15.0, gt=0)
+    requeue_grace_s: float = Field(30.0, ge=0, description="queued message lost after")
+    cancel_grace_s: float = Field(30.0, ge=0, description="SIGTERM -> SIGKILL of the job's group")
+    max_attempts: int = Field(3, ge=1)
+    worker_concurrency: int = Field(1, ge=1)
+    # longer than any job may run: Redis must never redeliver the message of a running job
+    visibility_timeout_s: int = 30 * 24 * 3600
+
+    # API limits and allowlists
+    allowed_hosts: list[str] = ["127.0.0.1", "localhost", "::1"]
+    cors_origins: list[str] = []
+    max_request_bytes: int = 1 << 20
+    max_upload_bytes: int = 4 << 20
+    sse_poll_s: float = Field(0.2, gt=0)
+    sse_keepalive_s: float = Field(15.0, gt=0)
+    frontend_dir: Path = Path(__file__).resolve().parents[1] / "frontend" / "dist"
+
+    @property
+    def runs_dir(self) -> Path:
+        return self.home / "runs"
+
+    @property
+    def db_url(self) -> str:
+        return self.database_url or f"sqlite:///{self.home / 'mimiclab.db'}"
+
+    @property
+    def broker(self) -> str:
+        return self.broker_url or "filesystem://"
+
+    @property
+    def embedded_broker(self) -> bool:
+        return self.broker.startswith("filesystem://")
+
+    @property
+    def broker_folder(self) -> Path:
+        return self.home / "broker"
+
+
+@lru_cache
+def get_settings() -> Settings:
+    return Settings()
