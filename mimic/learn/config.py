@@ -1,0 +1,236 @@
+"""Training and evaluation configurations: one pydantic model per algorithm.
+
+This module imports neither torch nor MuJoCo, so the API can validate submissions and
+publish the JSON schema. Defaults follow the original DeepMimic/AMP agents
+(reference/deepmimic-spec.md §10-§11) where that makes sense for any task; every
+deliberate deviation is written next to its field:
+
+* Adam instead of TensorFlow's momentum SGD for actor, critic and discriminator. The
+  original step sizes (actor 2e-6, critic 5e-4, discriminator 1e-5 with momentum 0.9)
+  belong to SGD with gradients averaged over 16 MPI workers; Adam's per-parameter scaling
+  makes those numbers meaningless, so the Adam step sizes below are our own choices.
+* The critic regresses TD(λ) targets directly (DeepMimic-2018 trained it in a value space
+  normalised by a fixed mean/std of 10; HEAD does it directly too).
+* The policy acts in a normalised action space [-1, 1] mapped linearly onto the env's
+  bounded action box; the bound loss keeps the mean inside [-1, 1].
+"""
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class EnvConfig(_Strict):
+    id: str = Field(
+        "InvertedPendulum-v5",
+        description="Gymnasium id: a Gymnasium task or a MimicLab env (mimic/HumanoidImitate-v0)",
+    )
+    kwargs: dict[str, Any] = Field(default_factory=dict, description="keyword args of gym.make")
+
+
+class PolicyConfig(_Strict):
+    hidden: list[int] = Field([1024, 512], min_length=1, description="actor hidden layer sizes")
+    value_hidden: list[int] = Field([1024, 512], min_length=1, description="critic hidden sizes")
+    activation: Literal["relu", "tanh"] = "relu"
+    init_std: float = Field(0.05, gt=0, description="action std in normalised action units")
+    learn_std: bool = Field(False, description="DeepMimic keeps the std fixed at 0.05")
+    init_output_scale: float = Field(
+        0.01, gt=0, description="policy mean layer initialised U[-s, s] (DeepMimic: 0.01)"
+    )
+    obs_norm_samples: int = Field(
+        1_000_000, ge=0, description="observation normaliser stops updating after this many"
+    )
+    obs_norm_std_floor: float = Field(0.02, gt=0)
+
+
+class ExplorationConfig(_Strict):
+    """DeepMimic's exploration rate: each step is stochastic with probability `rate`,
+    annealed linearly from `rate_begin` to `rate_end` over `anneal_samples`; otherwise the
+    mean action is taken and the sample is left out of the policy gradient."""
+
+    rate_begin: float = Field(1.0, ge=0, le=1)
+    rate_end: float = Field(1.0, ge=0, le=1)
+    anneal_samples: float = Field(64e6, gt=0)
+
+    def rate(self, samples: float) -> float:
+        frac = min(samples / self.anneal_samples, 1.0)
+        return self.rate_begin + (self.rate_end - self.rate_begin) * frac
+
+
+class RolloutConfig(_Strict):
+    samples_per_iter: int = Field(4096, ge=1, description="samples per iteration, all envs")
+    num_envs: int = Field(8, ge=1, description="parallel env copies (each with its own seed)")
+    num_workers: int = Field(
+        0, ge=0, description="worker processes for the envs; 0 steps them in this process"
+    )
+    finish_episodes: bool = Field(
+        False,
+        description="keep stepping each env past its share until its episode ends "
+        "(DeepMimic trains on whole episodes); otherwise the last step is a truncation",
+    )
+    max_episode_steps_cap: int = Field(
+        2000, ge=1, description="with finish_episodes, at most this many extra steps per env"
+    )
+    exploration: ExplorationConfig = Field(default_factory=ExplorationConfig)
+
+    @model_validator(mode="after")
+    def _envs_per_worker(self):
+        if self.num_workers > self.num_envs:
+            raise ValueError(
+                f"num_workers ({self.num_workers}) must not exceed num_envs ({self.num_envs})"
+            )
+        return self
+
+
+class ExpertConfig(_Strict):
+    """Where demonstrations come from for BC and GAIL/GAIfO."""
+
+    source: Literal["checkpoint", "dataset", "linear"] = Field(
+        description="checkpoint: roll out a trained policy (run dir or .pt); dataset: an .npz "
+        "with obs, actions (and next_obs); linear: a = gain @ obs + bias + noise"
+    )
+    path: str | None = Field(None, description="run dir / checkpoint / .npz for those sources")
+    gain: list[list[float]] | None = None
+    bias: list[float] | None = None
+    noise_std: float = Field(0.0, ge=0)
+    episodes: int = Field(20, ge=1, description="episodes rolled out from a policy expert")
+
+    @model_validator(mode="after")
+    def _fields_for_source(self):
+        if self.source in ("checkpoint", "dataset") and not self.path:
+            raise ValueError(f"expert source {self.source!r} needs 'path'")
+        if self.source == "linear" and self.gain is None:
+            raise ValueError("expert source 'linear' needs 'gain' (action_dim x obs_dim)")
+        return self
+
+
+class PPOConfig(_Strict):
+    name: Literal["ppo"] = "ppo"
+    gamma: float = Field(0.95, gt=0, lt=1, description="discount γ (DeepMimic imitation 0.95)")
+    lam: float = Field(0.95, ge=0, le=1, description="λ of TD(λ) and GAE")
+    clip_ratio: float = Field(0.2, gt=0, lt=1, description="PPO ratio clip ε")
+    epochs: int = Field(1, ge=1)
+    minibatch_size: int = Field(256, ge=1)
+    actor_lr: float = Field(5e-5, gt=0, description="Adam (DeepMimic: SGD+momentum 2e-6)")
+    critic_lr: float = Field(1e-3, gt=0, description="Adam (DeepMimic: SGD+momentum 5e-4)")
+    actor_weight_decay: float = Field(5e-4, ge=0, description="½‖W‖², weights only")
+    critic_weight_decay: float = Field(0.0, ge=0)
+    normalize_advantages: bool = True
+    advantage_clip: float | None = Field(4.0, gt=0, description="after normalising (DeepMimic 4)")
+    bound_loss_weight: float = Field(10.0, ge=0, description="keeps the mean in [-1, 1]")
+    entropy_coef: float = Field(0.0, ge=0)
+    max_grad_norm: float | None = Field(None, gt=0)
+    reward_range: tuple[float, float] | None = Field(
+        None,
+        description="clip TD(λ) targets to [r_min, r_max]/(1-γ); DeepMimic uses (0, 1)",
+    )
+
+
+class TRPOConfig(_Strict):
+    name: Literal["trpo", "npg"] = Field(
+        "trpo", description="npg: full KL-scaled natural step; trpo: plus backtracking"
+    )
+    gamma: float = Field(0.99, gt=0, lt=1)
+    lam: float = Field(0.97, ge=0, le=1)
+    max_kl: float = Field(0.01, gt=0, description="trust region δ on the mean KL")
+    cg_iters: int = Field(10, ge=1)
+    cg_damping: float = Field(0.1, ge=0, description="F + damping·I in the products")
+    backtrack_iters: int = Field(10, ge=1)
+    backtrack_coef: float = Field(0.8, gt=0, lt=1)
+    critic_lr: float = Field(1e-3, gt=0, description="Adam")
+    critic_epochs: int = Field(5, ge=1)
+    minibatch_size: int = Field(256, ge=1)
+    critic_weight_decay: float = Field(0.0, ge=0)
+    normalize_advantages: bool = True
+    reward_range: tuple[float, float] | None = None
+
+
+class DiscriminatorConfig(_Strict):
+    hidden: list[int] = Field([1024, 512], min_length=1)
+    lr: float = Field(1e-4, gt=0, description="Adam (AMP: SGD+momentum 1e-5)")
+    batch_size: int = Field(256, ge=1, description="expert and agent samples per step")
+    steps_per_batch: float = Field(
+        2.0, gt=0, description="ceil(this × samples/iter / batch_size) steps per iteration"
+    )
+    weight_decay: float = Field(5e-4, ge=0, description="½ Σ‖W‖² over all weight matrices")
+    logit_reg: float = Field(0.05, ge=0, description="½‖W_logit‖² of the output layer")
+    init_output_scale: float = Field(1.0, gt=0)
+    obs_norm_samples: int = Field(1_000_000, ge=0)
+
+
+class AMPConfig(PPOConfig):
+    name: Literal["amp"] = "amp"  # type: ignore[assignment]
+    disc: DiscriminatorConfig = Field(default_factory=DiscriminatorConfig)
+    grad_penalty: float = Field(10.0, ge=0, description="½·mean‖∇D(x_expert)‖² weight")
+    expert_buffer: int = Field(100_000, ge=1)
+    agent_buffer: int = Field(100_000, ge=1)
+    style_reward_scale: float = Field(2.0, gt=0, description="r = s·max(0, 1 - ¼(d - 1)²)")
+    task_reward_lerp: float = Field(
+        0.0, ge=0, le=1, description="r = (1-λ)·r_style + λ·r_task (0 for pure imitation)"
+    )
+
+
+class GAILConfig(PPOConfig):
+    name: Literal["gail", "gaifo"] = "gail"  # type: ignore[assignment]
+    gamma: float = Field(0.99, gt=0, lt=1)
+    disc: DiscriminatorConfig = Field(
+        default_factory=lambda: DiscriminatorConfig(
+            hidden=[256, 256], lr=3e-4, weight_decay=0.0, logit_reg=0.0, steps_per_batch=1.0
+        )
+    )
+    expert: ExpertConfig
+    task_reward_lerp: float = Field(0.0, ge=0, le=1)
+
+
+class BCConfig(_Strict):
+    name: Literal["bc"] = "bc"
+    expert: ExpertConfig
+    epochs_per_iter: int = Field(1, ge=1, description="passes over the data per iteration")
+    batch_size: int = Field(256, ge=1)
+    lr: float = Field(1e-3, gt=0, description="Adam")
+    weight_decay: float = Field(0.0, ge=0)
+
+
+AlgoConfig = Annotated[
+    PPOConfig | TRPOConfig | AMPConfig | GAILConfig | BCConfig, Field(discriminator="name")
+]
+
+
+class TrainConfig(_Strict):
+    """The `train` job: one learner on one env, written to a run directory."""
+
+    env: EnvConfig = Field(default_factory=EnvConfig)
+    algo: AlgoConfig = Field(default_factory=PPOConfig)
+    policy: PolicyConfig = Field(default_factory=PolicyConfig)
+    rollout: RolloutConfig = Field(default_factory=RolloutConfig)
+    iterations: int = Field(100, ge=1)
+    seed: int = Field(0, ge=0)
+    checkpoint_every: int = Field(10, ge=1, description="iterations between checkpoints")
+    eval_every: int = Field(0, ge=0, description="iterations between evaluations (0: at end)")
+    eval_episodes: int = Field(8, ge=0)
+    max_wall_time_s: float | None = Field(
+        None, gt=0, description="stop cleanly (checkpoint + result) after this much wall time"
+    )
+    device: Literal["cpu", "cuda", "auto"] = "cpu"
+    torch_threads: int = Field(1, ge=1, description="torch threads of the learner process")
+
+
+class EvaluateConfig(_Strict):
+    """The `evaluate` job: a deterministic policy for K episodes (spec §12 metrics)."""
+
+    source: str = Field(description="a training run directory or a checkpoint file")
+    episodes: int = Field(8, ge=1)
+    seed: int = Field(12345, ge=0)
+    video: bool = Field(False, description="also write clips/eval.mp4 of the first episode")
+    video_seconds: float = Field(10.0, gt=0, le=120)
+    name: str = Field("eval", pattern=r"^[A-Za-z0-9_.-]+$", description="record/clip name")
+
+
+def discount_horizon(gamma: float) -> float:
+    """1/(1-γ): the scale of discounted returns, used for value-target clipping."""
+    return 1.0 / (1.0 - gamma) if gamma < 1 else math.inf

@@ -1,0 +1,99 @@
+"""Evaluation: the deterministic (mean-action) policy for K episodes.
+
+Per episode: return and length, and where the env reports them in `info` (MimicLab's
+imitation envs do), the spec §12 metrics — the DTW cost between the simulated and the
+reference joint positions, and the mean per-step pose error. Optionally the first episode
+is rendered to an MP4.
+"""
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from mimic.jobs.rundir import RunDir
+from mimic.learn.envs import ActionMap, make_env
+from mimic.learn.networks import GaussianPolicy
+
+# episode-level info keys an env may report at episode end, copied into the record
+EPISODE_METRICS = ("dtw_cost", "pose_error")
+
+
+def _summary(values: list[float]) -> dict[str, float]:
+    arr = np.asarray(values, dtype=np.float64)
+    return {"mean": float(arr.mean()), "std": float(arr.std()), "min": float(arr.min()),
+            "max": float(arr.max())}
+
+
+@torch.no_grad()
+def evaluate_policy(
+    policy: GaussianPolicy,
+    env_id: str,
+    kwargs: dict,
+    episodes: int,
+    seed: int,
+    video: str | os.PathLike | None = None,
+    video_seconds: float = 10.0,
+) -> dict[str, Any]:
+    render = {"render_mode": "rgb_array"} if video else {}
+    env = make_env(env_id, kwargs, **render)
+    action_map = ActionMap.for_space(env.action_space)
+    per_episode: list[dict[str, float]] = []
+    writer = None
+    try:
+        for ep in range(episodes):
+            obs, _ = env.reset(seed=seed + ep)
+            total, length, done = 0.0, 0, False
+            info: dict[str, Any] = {}
+            while not done:
+                a = policy.mean_action(torch.as_tensor(obs, dtype=torch.float32)[None])[0]
+                obs, reward, terminated, truncated, info = env.step(
+                    action_map.to_env(a.numpy().astype(np.float64))
+                )
+                total += float(reward)
+                length += 1
+                done = terminated or truncated
+                if video and ep == 0 and length <= video_seconds * _control_hz(env):
+                    writer = _write_frame(writer, env, video)
+            row = {"return": total, "length": float(length), "terminated": float(terminated)}
+            row.update({k: float(info[k]) for k in EPISODE_METRICS if k in info})
+            per_episode.append(row)
+    finally:
+        if writer is not None:
+            writer.close()
+        env.close()
+    keys = per_episode[0].keys()
+    record: dict[str, Any] = {k: _summary([e[k] for e in per_episode]) for k in keys}
+    record["episodes"] = per_episode
+    record["num_episodes"] = episodes
+    if video:
+        record["video"] = str(video)
+    return record
+
+
+def _control_hz(env) -> float:
+    fps = env.metadata.get("render_fps")
+    return float(fps) if fps else 30.0
+
+
+def _write_frame(writer, env, path):
+    from mimic.render import Mp4Writer
+
+    frame = env.render()
+    if writer is None:
+        h, w = frame.shape[:2]
+        writer = Mp4Writer(path, w - w % 2, h - h % 2, fps=_control_hz(env))
+    frame = frame[: writer.size[1], : writer.size[0]]
+    writer.write(frame)
+    return writer
+
+
+def write_eval_record(run_dir: RunDir, name: str, record: dict[str, Any]) -> Path:
+    path = run_dir.evals / f"{name}.json"
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(record, indent=2))
+    os.replace(tmp, path)
+    return path

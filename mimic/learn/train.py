@@ -1,0 +1,223 @@
+"""The training run loop: rollouts, learner updates, metrics, checkpoints, exact resume.
+
+Per iteration k: collect `samples_per_iter` samples with the current policy, update the
+observation normaliser, update the learner, append one metrics row with step k, and every
+`checkpoint_every` iterations (and at the end, or when asked to stop) save everything the
+next iteration depends on. Resuming from the checkpoint of iteration k continues at k+1 and,
+on CPU with a fixed seed, writes the rows an uninterrupted run would have written.
+"""
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from mimic.jobs.rundir import RunDir
+from mimic.learn.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from mimic.learn.config import TrainConfig
+from mimic.learn.evaluate import evaluate_policy, write_eval_record
+from mimic.learn.learners import build_learner
+from mimic.learn.networks import GaussianPolicy, ValueFunction
+from mimic.learn.rollout import PolicySpec, RolloutWorkers, probe_env
+
+
+class TrainingStopped(Exception):
+    """Stopped on request after writing a checkpoint; carries that checkpoint's path."""
+
+
+def build_policy(cfg: TrainConfig, obs_dim: int, act_dim: int) -> tuple[PolicySpec, GaussianPolicy]:
+    p = cfg.policy
+    spec = PolicySpec(obs_dim, act_dim, p.hidden, p.activation, p.init_std, p.learn_std)
+    policy = GaussianPolicy(
+        obs_dim,
+        act_dim,
+        p.hidden,
+        p.activation,
+        p.init_std,
+        p.learn_std,
+        p.init_output_scale,
+    )
+    policy.obs_norm.std_floor = p.obs_norm_std_floor
+    policy.obs_norm.max_samples = p.obs_norm_samples
+    return spec, policy
+
+
+def _mean(values: list[float]) -> float:
+    return float(np.mean(values)) if values else float("nan")
+
+
+class Trainer:
+    def __init__(self, cfg: TrainConfig, run_dir: RunDir):
+        self.cfg, self.run_dir = cfg, run_dir
+        torch.set_num_threads(cfg.torch_threads)
+        torch.manual_seed(cfg.seed)
+        self.generator = torch.Generator().manual_seed(cfg.seed)
+        obs_dim, act_dim = probe_env(cfg.env.id, cfg.env.kwargs)
+        self.spec, self.policy = build_policy(cfg, obs_dim, act_dim)
+        self.value = ValueFunction(
+            obs_dim, cfg.policy.value_hidden, cfg.policy.activation, self.policy.obs_norm
+        )
+        self.learner = build_learner(cfg, self.policy, self.value)
+        self.iteration = -1  # last finished iteration
+        self.samples = 0
+        self.workers: RolloutWorkers | None = None
+        if self.learner.needs_rollouts:
+            r = cfg.rollout
+            self.workers = RolloutWorkers(
+                cfg.env.id,
+                cfg.env.kwargs,
+                cfg.seed,
+                r.num_envs,
+                r.num_workers,
+                self.spec,
+                self.learner.info_keys,
+            )
+
+    # -- checkpoints ---------------------------------------------------------------------
+    def save(self) -> Path:
+        payload: dict[str, Any] = {
+            "kind": "train",
+            "config": self.cfg.model_dump(mode="json"),
+            "iteration": self.iteration,
+            "samples": self.samples,
+            "wall_time": self.run_dir.wall_time(),
+            "networks": {k: m.state_dict() for k, m in self.learner.networks().items()},
+            "optimisers": self.learner.optimiser_states(),
+            "learner": self.learner.extra_state(),
+            "rng": {"torch": torch.get_rng_state(), "generator": self.generator.get_state()},
+            "envs": self.workers.states() if self.workers else [],
+        }
+        path = self.run_dir.checkpoint_path(self.iteration)
+        save_checkpoint(path, payload)
+        self.run_dir.mark_latest(path)
+        return path
+
+    def restore(self, path: Path) -> None:
+        state = load_checkpoint(path)
+        if state.get("kind") != "train":
+            raise CheckpointError(f"{path}: not a training checkpoint")
+        saved = TrainConfig.model_validate(state["config"])
+        for section in ("env", "algo", "policy", "rollout"):
+            if getattr(saved, section) != getattr(self.cfg, section):
+                raise CheckpointError(
+                    f"{path}: its '{section}' config differs from this run's; resuming would "
+                    "mix two experiments"
+                )
+        nets = self.learner.networks()
+        for name, module in nets.items():
+            module.load_state_dict(state["networks"][name])
+        self.learner.load_optimiser_states(state["optimisers"])
+        self.learner.load_extra_state(state["learner"])
+        torch.set_rng_state(state["rng"]["torch"])
+        self.generator.set_state(state["rng"]["generator"])
+        if self.workers:
+            self.workers.restore(state["envs"])
+        self.iteration = int(state["iteration"])
+        self.samples = int(state["samples"])
+        self.run_dir.truncate_metrics_after(self.iteration)
+        self.run_dir.resume_wall_time(float(state["wall_time"]))
+
+    # -- the loop ------------------------------------------------------------------------
+    def step(self) -> dict[str, float]:
+        """One iteration; returns its metrics row (without step/wall_time)."""
+        cfg = self.cfg
+        t0 = time.monotonic()
+        if self.workers is None:
+            metrics = self.learner.update(None, self.generator)
+            self.iteration += 1
+            return metrics
+        rate = cfg.rollout.exploration.rate(self.samples)
+        batch = self.workers.collect(
+            self.policy,
+            cfg.rollout.samples_per_iter,
+            rate,
+            cfg.rollout.finish_episodes,
+            cfg.rollout.max_episode_steps_cap,
+        )
+        collect_s = time.monotonic() - t0
+        self.policy.obs_norm.update(torch.as_tensor(batch.obs))
+        metrics = self.learner.update(batch, self.generator)
+        self.samples += len(batch)
+        self.iteration += 1
+        row = {
+            "samples": float(self.samples),
+            "iteration_samples": float(len(batch)),
+            "episodes": float(len(batch.episode_returns)),
+            "episode_return": _mean(batch.episode_returns),
+            "episode_length": _mean([float(n) for n in batch.episode_lengths]),
+            "reward_mean": float(batch.rewards.mean()),
+            "exploration_rate": rate,
+            "samples_per_s": len(batch) / max(collect_s, 1e-9),
+            "iteration_s": time.monotonic() - t0,
+        }
+        row.update({f"reward/{k}": v for k, v in batch.reward_terms.items()})
+        row.update(metrics)
+        return row
+
+    def evaluate(self, name: str) -> dict[str, Any]:
+        record = evaluate_policy(
+            self.policy,
+            self.cfg.env.id,
+            self.cfg.env.kwargs,
+            self.cfg.eval_episodes,
+            seed=self.cfg.seed + 1_000_003,
+        )
+        record.update(iteration=self.iteration, samples=self.samples)
+        write_eval_record(self.run_dir, name, record)
+        return record
+
+    def close(self) -> None:
+        if self.workers:
+            self.workers.close()
+
+
+def train(
+    cfg: TrainConfig,
+    run_dir: RunDir,
+    should_stop: Callable[[], bool] = lambda: False,
+    on_iteration: Callable[[int, dict[str, float]], None] | None = None,
+) -> dict[str, Any]:
+    """Run (or resume, if the run dir has a checkpoint) to cfg.iterations; the result dict.
+    Raises TrainingStopped after checkpointing when `should_stop()` turns true."""
+    run_dir.path.mkdir(parents=True, exist_ok=True)
+    trainer = Trainer(cfg, run_dir)
+    try:
+        latest = run_dir.latest_checkpoint()
+        if latest is not None:
+            trainer.restore(latest)
+        stopped_by = None
+        while trainer.iteration + 1 < cfg.iterations:
+            row = trainer.step()
+            run_dir.log_metrics(trainer.iteration, row)
+            run_dir.progress(trainer.iteration + 1, cfg.iterations, "iterations")
+            if on_iteration:
+                on_iteration(trainer.iteration, row)
+            last = trainer.iteration + 1 == cfg.iterations
+            if cfg.eval_every and (trainer.iteration + 1) % cfg.eval_every == 0 and not last:
+                trainer.evaluate(f"iter_{trainer.iteration:08d}")
+            if (trainer.iteration + 1) % cfg.checkpoint_every == 0 or last:
+                trainer.save()
+            if should_stop():
+                raise TrainingStopped(str(trainer.save()))
+            if cfg.max_wall_time_s and run_dir.wall_time() >= cfg.max_wall_time_s:
+                trainer.save()
+                stopped_by = "max_wall_time_s"
+                break
+        final = trainer.evaluate("final") if cfg.eval_episodes else {}
+        latest = run_dir.latest_checkpoint()
+        rows = run_dir.read_metrics()
+        returns = [r["episode_return"] for r in rows if "episode_return" in r]
+        return {
+            "iterations": trainer.iteration + 1,
+            "samples": trainer.samples,
+            "wall_time_s": round(run_dir.wall_time(), 3),
+            "stopped_by": stopped_by,
+            "checkpoint": latest.name if latest else None,
+            "last_episode_return": returns[-1] if returns else None,
+            "eval": {k: v for k, v in final.items() if not isinstance(v, list)},
+        }
+    finally:
+        trainer.close()
