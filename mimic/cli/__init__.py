@@ -3,9 +3,9 @@
 import argparse
 import sys
 
-from mimic.cli import job, motion
+from mimic.cli import evaluate, job, motion, train
 
-COMMAND_GROUPS = [motion, job]
+COMMAND_GROUPS = [motion, job, train, evaluate]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -12,6 +12,7 @@ from pydantic import BaseModel, ValidationError
 
 from mimic.jobs.render import RenderConfig
 from mimic.jobs.synthetic import SyntheticConfig
+from mimic.learn.config import EvaluateConfig, TrainConfig
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,18 @@ _KINDS = [
         "Service diagnostic: a deterministic SGD fit that logs, checkpoints and resumes",
         SyntheticConfig,
         "mimic.jobs.synthetic:run",
+    ),
+    JobKind(
+        "train",
+        "Train a policy: PPO (DeepMimic), TRPO/NPG, AMP, GAIL/GAIfO or behaviour cloning",
+        TrainConfig,
+        "mimic.learn.jobs:run_train",
+    ),
+    JobKind(
+        "evaluate",
+        "Evaluate a trained policy deterministically (return, length, DTW cost, pose error)",
+        EvaluateConfig,
+        "mimic.learn.jobs:run_evaluate",
     ),
 ]
 

@@ -2,7 +2,7 @@
 needs_rollouts, info_keys, update(batch, generator) -> metrics, networks(),
 optimiser_states()/load_optimiser_states(), extra_state()/load_extra_state()."""
 
-from mimic.learn.config import AMPConfig, BCConfig, GAILConfig, PPOConfig, TRPOConfig, TrainConfig
+from mimic.learn.config import AMPConfig, BCConfig, GAILConfig, PPOConfig, TrainConfig, TRPOConfig
 from mimic.learn.networks import GaussianPolicy, ValueFunction
 
 

@@ -1,0 +1,53 @@
+"""`mimic eval RUN_DIR|CHECKPOINT --episodes K [--json] [--video OUT.mp4]`."""
+
+import argparse
+import json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("eval", help="evaluate a trained policy deterministically")
+    p.add_argument("source", help="a training run directory or a checkpoint file")
+    p.add_argument("--episodes", type=int, default=8)
+    p.add_argument("--seed", type=int, default=12345)
+    p.add_argument("--json", action="store_true", help="print the evaluation record as JSON")
+    p.add_argument("--video", metavar="OUT.mp4", help="render the first episode to an MP4")
+    p.add_argument("--video-seconds", type=float, default=10.0)
+    p.set_defaults(func=_eval)
+
+
+def _eval(args: argparse.Namespace) -> int:
+    import torch
+
+    from mimic.cli import CommandError
+    from mimic.learn.checkpoint import CheckpointError
+    from mimic.learn.evaluate import evaluate_policy, load_policy
+
+    if args.episodes < 1:
+        raise CommandError(f"--episodes must be at least 1, got {args.episodes}")
+    if args.video and not args.video.endswith(".mp4"):
+        raise CommandError(f"--video must name an .mp4 file, got {args.video!r}")
+    torch.set_num_threads(1)
+    try:
+        cfg, policy, path = load_policy(args.source)
+    except (FileNotFoundError, CheckpointError) as e:
+        raise CommandError(str(e)) from None
+    record = evaluate_policy(
+        policy,
+        cfg.env.id,
+        cfg.env.kwargs,
+        args.episodes,
+        args.seed,
+        args.video,
+        args.video_seconds,
+    )
+    record["checkpoint"] = str(path)
+    if args.json:
+        print(json.dumps(record, indent=2))
+        return 0
+    print(f"{path} on {cfg.env.id}, {args.episodes} episodes (deterministic policy)")
+    for key, stats in record.items():
+        if isinstance(stats, dict):
+            print(f"  {key:12} {stats['mean']:10.4f} ± {stats['std']:.4f}")
+    if args.video:
+        print(f"  video        {args.video}")
+    return 0
