@@ -1,0 +1,122 @@
+"""Reconciliation: the jobs table is the truth, the broker only a wake-up call.
+
+Run on worker start and every `reconcile_interval_s` by every worker (the transitions are
+conditional UPDATEs, so workers racing here are harmless):
+- a running job whose heartbeat is stale is re-queued from its last checkpoint, or failed
+  with the reason once it has used `max_attempts`;
+- a queued job whose message was never sent (broker down at submit) is published;
+- queued jobs sent long ago are re-published when the broker holds fewer messages than
+  there are such jobs (a broker restarted without persistence lost them). A duplicate is
+  harmless: a worker drops a message whose job is not queued.
+"""
+
+import logging
+import os
+import socket
+import threading
+import time
+from datetime import timedelta
+
+from sqlalchemy import update
+from sqlalchemy.dialects.postgresql import insert as pg_insert
+from sqlalchemy.dialects.sqlite import insert as sqlite_insert
+
+from backend import lifecycle
+from backend.db import Database
+from backend.models import Worker, utcnow
+from backend.queue import JobQueue
+from backend.settings import Settings
+
+log = logging.getLogger("mimiclab.worker")
+
+
+def reconcile(settings: Settings, db: Database, queue: JobQueue) -> list[int]:
+    """Returns the ids of the jobs published."""
+    with db.session() as s:
+        lifecycle.reconcile_lost_runs(s, settings.heartbeat_stale_s)
+        cutoff = utcnow() - timedelta(seconds=settings.heartbeat_stale_s)
+        s.execute(
+            update(Worker)
+            .where(Worker.state != "offline", Worker.heartbeat_at < cutoff)
+            .values(state="offline")
+        )
+    with db.session() as s:
+        unsent, overdue = lifecycle.waiting_jobs(s, settings.requeue_grace_s)
+    send = list(unsent)
+    if overdue:
+        try:
+            if queue.depth() < len(overdue):
+                send += overdue
+        except Exception as e:
+            log.warning("broker unreachable while reconciling: %s", e)
+            return []
+    published = []
+    for job_id in send:
+        try:
+            queue.publish(job_id)
+        except Exception as e:
+            log.warning("broker unreachable while reconciling: %s", e)
+            break
+        published.append(job_id)
+    if published:
+        with db.session() as s:
+            lifecycle.mark_enqueued(s, published)
+        log.info("published jobs %s", published)
+    return published
+
+
+class Presence(threading.Thread):
+    """The worker's row (heartbeat, state) and the periodic reconciliation."""
+
+    def __init__(self, settings: Settings, db: Database, queue: JobQueue, worker_id: str):
+        super().__init__(name="mimiclab-presence", daemon=True)
+        self.settings, self.db, self.queue, self.worker_id = settings, db, queue, worker_id
+        self.stopped = threading.Event()
+
+    def set_state(self, state: str) -> None:
+        now = utcnow()
+        row = {
+            "id": self.worker_id,
+            "hostname": socket.gethostname(),
+            "pid": os.getpid(),
+            "state": state,
+            "concurrency": self.settings.worker_concurrency,
+            "started_at": now,
+            "heartbeat_at": now,
+        }
+        insert = sqlite_insert if self.db.is_sqlite else pg_insert
+        stmt = insert(Worker).values(**row)
+        stmt = stmt.on_conflict_do_update(
+            index_elements=["id"], set_={"state": state, "heartbeat_at": now}
+        )
+        with self.db.session() as s:
+            s.execute(stmt)
+
+    def beat(self) -> None:
+        """Heartbeat without touching the state (it may be `stopping` already)."""
+        with self.db.session() as s:
+            found = s.execute(
+                update(Worker).where(Worker.id == self.worker_id).values(heartbeat_at=utcnow())
+            ).rowcount
+        if not found:
+            self.set_state("online")
+
+    def run(self) -> None:
+        beat = min(5.0, self.settings.heartbeat_stale_s / 3, self.settings.reconcile_interval_s)
+        next_reconcile = time.monotonic()
+        while not self.stopped.is_set():
+            try:
+                self.beat()
+                if time.monotonic() >= next_reconcile:
+                    reconcile(self.settings, self.db, self.queue)
+                    next_reconcile = time.monotonic() + self.settings.reconcile_interval_s
+            except Exception:  # the database may be restarting; try again next beat
+                log.exception("worker heartbeat or reconciliation failed")
+            self.stopped.wait(beat)
+
+    def stop(self, state: str) -> None:
+        self.stopped.set()
+        try:
+            self.set_state(state)
+        except Exception:
+            log.exception("could not mark worker %s %s", self.worker_id, state)

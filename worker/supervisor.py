@@ -1,0 +1,214 @@
+"""Run one claimed job: `mimic job run RUN_DIR` in its own process group, supervised.
+
+The loop heartbeats the job row, ingests what the run writes, and obeys the database: a
+cancel flag or a stopping worker gets SIGTERM (the run checkpoints and exits 3) and, after
+the grace period, SIGKILL of the whole group. A job taken from us by reconciliation is
+killed at once. The child dies with this process (PR_SET_PDEATHSIG), so a worker killed
+with -9 leaves no run behind writing into a directory that a new attempt resumes from.
+"""
+
+import ctypes
+import logging
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from sqlalchemy import select
+
+from backend import lifecycle
+from backend.db import Database
+from backend.models import CANCELLED, FAILED, SUCCEEDED, Checkpoint, Job
+from backend.queue import JobQueue
+from backend.settings import Settings
+from mimic.jobs import RunDir
+from mimic.jobs.runner import EXIT_BAD_CONFIG, EXIT_OK, EXIT_STOPPED
+from worker.ingest import RunIngest, checkpoint_step, log_tail, read_progress, read_result
+
+log = logging.getLogger("mimiclab.worker")
+PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:
+    ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def mimic_command() -> list[str]:
+    script = Path(sys.executable).with_name("mimic")
+    if script.exists():
+        return [str(script)]
+    return [sys.executable, "-c", "import sys; from mimic.cli import main; sys.exit(main())"]
+
+
+def kill_group(pgid: int, sig: int) -> None:
+    try:
+        os.killpg(pgid, sig)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def _is_run_of(pid: int, run_dir: Path) -> bool:
+    """Whether pid is still a `mimic job run` of this directory (pids get reused)."""
+    try:
+        cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return False
+    return b"run" in cmd and str(run_dir).encode() in cmd
+
+
+@dataclass
+class Stop:
+    """Why the supervisor is stopping the run; None fields: not stopping."""
+
+    reason: str | None = None
+    term_at: float | None = None
+    killed: bool = False
+
+
+class Supervisor:
+    def __init__(self, settings: Settings, db: Database, queue: JobQueue, worker_id: str):
+        self.settings, self.db, self.queue, self.worker_id = settings, db, queue, worker_id
+        self.interrupted = False  # set by the SIGTERM handler of the task (broker lost)
+
+    def run(self, job_id: int) -> str | None:
+        """The job's end state, or None when the message was a duplicate."""
+        with self.db.session() as s:
+            job = lifecycle.claim(s, job_id, self.worker_id)
+            if job is None:
+                return None
+            prev_pid, kind, config = job.pid, job.kind, dict(job.config)
+        run_dir = self.settings.runs_dir / str(job_id)
+        if prev_pid and _is_run_of(prev_pid, run_dir):
+            kill_group(prev_pid, signal.SIGKILL)  # an earlier attempt on this host lingers
+        resume_step = self._prepare(job_id, run_dir, kind, config)
+        if resume_step:
+            with self.db.session() as s:
+                lifecycle.add_event(s, job_id, "resumed", f"from checkpoint step {resume_step}")
+        return self._supervise(job_id, run_dir)
+
+    def _prepare(self, job_id: int, path: Path, kind: str, config: dict) -> int:
+        """Write the job file, restore the newest checkpoint from the database when this
+        host lacks it, and cut metrics past it (here and in the database)."""
+        rd = RunDir(path)
+        rd.write_job(kind, config)
+        local = rd.latest_checkpoint()
+        step = checkpoint_step(local.name) if local else None
+        with self.db.session() as s:
+            newest = s.scalar(
+                select(Checkpoint)
+                .where(Checkpoint.job_id == job_id)
+                .order_by(Checkpoint.step.desc())
+                .limit(1)
+            )
+            if newest is not None and (step is None or newest.step > step):
+                target = rd.checkpoints / newest.filename
+                tmp = target.with_name(f".{target.name}.tmp")
+                tmp.write_bytes(newest.data)
+                tmp.replace(target)
+                rd.mark_latest(target)
+                step = newest.step
+            step = step or 0
+            lifecycle.forget_metrics_after(s, job_id, step)
+        rd.truncate_metrics_after(step)
+        return step
+
+    def _supervise(self, job_id: int, run_dir: Path) -> str | None:
+        ingest = RunIngest(self.db, job_id, run_dir)
+        log_path = run_dir / "log.txt"
+        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        with log_path.open("ab") as log_file:
+            proc = subprocess.Popen(
+                [*mimic_command(), "job", "run", str(run_dir)],
+                stdin=subprocess.DEVNULL,
+                stdout=log_file,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,  # its own process group: signals reach all of it
+                preexec_fn=_die_with_parent,
+                env=env,
+            )
+        stop = Stop()
+        try:
+            while True:
+                rc = proc.poll()
+                with self.db.session() as s:
+                    pulse = lifecycle.heartbeat(
+                        s, job_id, self.worker_id, read_progress(run_dir), proc.pid
+                    )
+                if not pulse.owned:
+                    log.warning("job %s was taken from this worker; killing its run", job_id)
+                    kill_group(proc.pid, signal.SIGKILL)
+                    proc.wait()
+                    return None
+                ingest.poll()
+                if rc is not None:
+                    break
+                self._obey(proc, pulse, stop)
+                time.sleep(self.settings.poll_interval_s)
+        finally:
+            kill_group(proc.pid, signal.SIGKILL)  # whatever the run left in its group
+            proc.wait()
+        ingest.poll(final=True)
+        return self._conclude(job_id, run_dir, rc, stop)
+
+    def _obey(self, proc: subprocess.Popen, pulse: lifecycle.Pulse, stop: Stop) -> None:
+        if stop.reason is None:
+            if pulse.cancel:
+                stop.reason = "cancel"
+            elif pulse.worker_stopping or self.interrupted:
+                stop.reason = "interrupted"
+            if stop.reason:
+                kill_group(proc.pid, signal.SIGTERM)
+                stop.term_at = time.monotonic()
+        elif not stop.killed and time.monotonic() - stop.term_at > self.settings.cancel_grace_s:
+            kill_group(proc.pid, signal.SIGKILL)
+            stop.killed = True
+
+    def _conclude(self, job_id: int, run_dir: Path, rc: int, stop: Stop) -> str | None:
+        with self.db.session() as s:
+            job = s.get(Job, job_id)
+            step = job.checkpoint_step
+        at = f" at checkpoint step {step}" if step else ""
+        if rc == EXIT_OK:
+            state, error, msg = SUCCEEDED, None, ""
+        elif stop.reason == "cancel":
+            how = "killed after the grace period" if stop.killed else f"stopped{at}"
+            state, error, msg = CANCELLED, None, how
+        elif stop.reason == "interrupted" and rc == EXIT_STOPPED:
+            with self.db.session() as s:
+                lifecycle.requeue_running(
+                    s, job_id, self.worker_id, f"interrupted (worker stopping or broker lost){at}"
+                )
+            self._publish(job_id)
+            return "queued"
+        elif rc == EXIT_BAD_CONFIG:
+            state, error, msg = (
+                FAILED,
+                f"configuration rejected: {log_tail(run_dir / 'log.txt', 5)}",
+                "",
+            )
+        else:
+            why = f"killed by signal {-rc}" if rc < 0 else f"exit status {rc}"
+            state, error, msg = FAILED, f"{why}\n{log_tail(run_dir / 'log.txt')}", ""
+        with self.db.session() as s:
+            lifecycle.finish(
+                s,
+                job_id,
+                self.worker_id,
+                state,
+                error=error,
+                result=read_result(run_dir) if state == SUCCEEDED else None,
+                message=msg,
+            )
+        return state
+
+    def _publish(self, job_id: int) -> None:
+        try:
+            self.queue.publish(job_id)
+        except Exception as e:  # broker down: reconciliation sends it later
+            log.warning("could not publish job %s: %s", job_id, e)
+            return
+        with self.db.session() as s:
+            lifecycle.mark_enqueued(s, [job_id])
