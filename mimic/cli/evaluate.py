@@ -39,6 +39,7 @@ def _eval(args: argparse.Namespace) -> int:
         args.seed,
         args.video,
         args.video_seconds,
+        cfg.env.action_scaling,
     )
     record["checkpoint"] = str(path)
     if args.json:

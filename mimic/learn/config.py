@@ -11,8 +11,9 @@ deliberate deviation is written next to its field:
   makes those numbers meaningless, so the Adam step sizes below are our own choices.
 * The critic regresses TD(λ) targets directly (DeepMimic-2018 trained it in a value space
   normalised by a fixed mean/std of 10; HEAD does it directly too).
-* The policy acts in a normalised action space [-1, 1] mapped linearly onto the env's
-  bounded action box; the bound loss keeps the mean inside [-1, 1].
+* For Gymnasium tasks the policy acts in [-1, 1] mapped linearly onto the env's action
+  box (env.action_scaling "box"); MimicLab's envs take DeepMimic's normalised actions
+  directly ("none"). The bound loss keeps the mean inside the policy's bounds either way.
 """
 
 import math
@@ -31,6 +32,12 @@ class EnvConfig(_Strict):
         description="Gymnasium id: a Gymnasium task or a MimicLab env (mimic/HumanoidImitate-v0)",
     )
     kwargs: dict[str, Any] = Field(default_factory=dict, description="keyword args of gym.make")
+    action_scaling: Literal["box", "none"] = Field(
+        "box",
+        description="box: the policy's [-1, 1] maps linearly onto the env's action box; "
+        "none: the policy acts in the env's own units (MimicLab envs are already normalised "
+        "like DeepMimic's network outputs)",
+    )
 
 
 class PolicyConfig(_Strict):

@@ -19,24 +19,29 @@ def make_env(env_id: str, kwargs: dict[str, Any] | None = None, **extra: Any) ->
 
 @dataclass(frozen=True)
 class ActionMap:
-    """a_env = mid + half·a, with a ∈ [-1, 1] the policy's normalised action; an unbounded
-    action space is used as it is (mid 0, half 1)."""
+    """a_env = mid + half·a, with a ∈ [-1, 1] the policy's normalised action ("box"); an
+    unbounded dimension, or scaling "none", passes a through (mid 0, half 1)."""
 
     mid: np.ndarray
     half: np.ndarray
-    bounded: np.ndarray
+    policy_low: np.ndarray  # the box in the policy's units (for the bound loss)
+    policy_high: np.ndarray
 
     @classmethod
-    def for_space(cls, space: gym.spaces.Box) -> "ActionMap":
+    def for_space(cls, space: gym.spaces.Box, scaling: str = "box") -> "ActionMap":
         low, high = space.low.astype(np.float64), space.high.astype(np.float64)
         bounded = np.isfinite(low) & np.isfinite(high)
+        if scaling == "none":
+            return cls(np.zeros_like(low), np.ones_like(low), low, high)
         mid = np.where(bounded, (low + high) / 2, 0.0)
         half = np.where(bounded, (high - low) / 2, 1.0)
-        return cls(mid, half, bounded)
+        return cls(
+            mid, half, np.where(bounded, -1.0, -np.inf), np.where(bounded, 1.0, np.inf)
+        )
 
     def to_env(self, a: np.ndarray) -> np.ndarray:
         # clip at the box: exploration noise may push a sample past it
-        return self.mid + self.half * np.where(self.bounded, np.clip(a, -1.0, 1.0), a)
+        return self.mid + self.half * np.clip(a, self.policy_low, self.policy_high)
 
 
 def space_dims(env: gym.Env) -> tuple[int, int]:

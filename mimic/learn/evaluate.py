@@ -41,10 +41,11 @@ def evaluate_policy(
     seed: int,
     video: str | os.PathLike | None = None,
     video_seconds: float = 10.0,
+    scaling: str = "box",
 ) -> dict[str, Any]:
     render = {"render_mode": "rgb_array"} if video else {}
     env = make_env(env_id, kwargs, **render)
-    action_map = ActionMap.for_space(env.action_space)
+    action_map = ActionMap.for_space(env.action_space, scaling)
     per_episode: list[dict[str, float]] = []
     writer = None
     try:
@@ -128,8 +129,8 @@ def load_policy(source: str | os.PathLike):
     if state.get("kind") != "train" or "policy" not in state.get("networks", {}):
         raise CheckpointError(f"{path}: a checkpoint without a trained policy")
     cfg = TrainConfig.model_validate(state["config"])
-    obs_dim, act_dim = probe_env(cfg.env.id, cfg.env.kwargs)
-    _, policy = build_policy(cfg, obs_dim, act_dim)
+    obs_dim, act_dim, action_map = probe_env(cfg.env.id, cfg.env.kwargs, cfg.env.action_scaling)
+    _, policy = build_policy(cfg, obs_dim, act_dim, action_map)
     policy.load_state_dict(state["networks"]["policy"])
     policy.eval()
     return cfg, policy, path

@@ -37,6 +37,7 @@ def run_evaluate(config: EvaluateConfig, ctx: JobContext) -> dict[str, Any]:
         config.seed,
         video,
         config.video_seconds,
+        cfg.env.action_scaling,
     )
     record["checkpoint"] = str(path)
     write_eval_record(ctx.run_dir, config.name, record)

@@ -53,6 +53,13 @@ class GaussianPolicy(nn.Module):
         self.log_std = nn.Parameter(
             torch.full((act_dim,), math.log(init_std)), requires_grad=learn_std
         )
+        # the action box in the policy's units, for the bound loss
+        self.register_buffer("action_low", torch.full((act_dim,), -1.0))
+        self.register_buffer("action_high", torch.full((act_dim,), 1.0))
+
+    def set_action_bounds(self, low, high) -> None:
+        self.action_low.copy_(torch.as_tensor(low, dtype=torch.float32))
+        self.action_high.copy_(torch.as_tensor(high, dtype=torch.float32))
 
     def distribution(self, obs: torch.Tensor) -> torch.distributions.Normal:
         mean = self.mean_net(self.obs_norm(obs))

@@ -3,7 +3,7 @@
 For each minibatch of stochastic samples, with ρ = π_θ(a|s) / π_old(a|s):
 
     L_clip   = -mean min(ρ·Â, clip(ρ, 1-ε, 1+ε)·Â)
-    L_bound  = ½·mean Σ_j max(0, |μ_j(s)| - 1)²      (keeps the mean inside the action box)
+    L_bound  = ½·mean Σ_j (max(0, μ_j - hi_j) + max(0, lo_j - μ_j))²   (mean stays in the box)
     L_actor  = L_clip + w_bound·L_bound + w_decay·½‖W‖² - c_ent·H[π_θ(·|s)]
 
 Advantages are standardised over the batch and clipped to ±advantage_clip (DeepMimic: 4).
@@ -37,8 +37,8 @@ def clipped_surrogate(
     return loss, clip_frac, approx_kl
 
 
-def action_bound_loss(mean: torch.Tensor, bound: float = 1.0) -> torch.Tensor:
-    violation = (mean.abs() - bound).clamp_min(0)
+def action_bound_loss(mean: torch.Tensor, low: torch.Tensor, high: torch.Tensor) -> torch.Tensor:
+    violation = (mean - high).clamp_min(0) + (low - mean).clamp_min(0)
     return 0.5 * violation.pow(2).sum(-1).mean()
 
 
@@ -119,7 +119,9 @@ class PPO:
                 surrogate, clip_frac, kl = clipped_surrogate(
                     log_probs, data.old_log_probs[idx], data.advantages[idx], cfg.clip_ratio
                 )
-                bound = action_bound_loss(dist.mean)
+                bound = action_bound_loss(
+                    dist.mean, self.policy.action_low, self.policy.action_high
+                )
                 entropy = dist.entropy().sum(-1).mean()
                 loss = (
                     surrogate

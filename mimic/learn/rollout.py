@@ -103,9 +103,9 @@ class Batch:
 
 
 class _Slot:
-    def __init__(self, env_id: str, kwargs: dict, seed: int, index: int):
+    def __init__(self, env_id: str, kwargs: dict, scaling: str, seed: int, index: int):
         self.env = make_env(env_id, kwargs)
-        self.action_map = ActionMap.for_space(self.env.action_space)
+        self.action_map = ActionMap.for_space(self.env.action_space, scaling)
         self.rng = np.random.default_rng([seed, index])
         env_seed = int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
         self.obs, _ = self.env.reset(seed=env_seed)
@@ -134,9 +134,15 @@ class EnvGroup:
     """A group of env slots stepped in lockstep with one batched policy forward per step."""
 
     def __init__(
-        self, env_id: str, kwargs: dict, seed: int, indices: list[int], info_keys: list[str]
+        self,
+        env_id: str,
+        kwargs: dict,
+        scaling: str,
+        seed: int,
+        indices: list[int],
+        info_keys: list[str],
     ):
-        self.slots = [_Slot(env_id, kwargs, seed, i) for i in indices]
+        self.slots = [_Slot(env_id, kwargs, scaling, seed, i) for i in indices]
         self.info_keys = info_keys
 
     @torch.no_grad()
@@ -205,9 +211,9 @@ class EnvGroup:
             slot.restore(state)
 
 
-def _worker_main(conn, env_id, kwargs, seed, indices, info_keys, spec: PolicySpec) -> None:
+def _worker_main(conn, env_id, kwargs, scaling, seed, indices, info_keys, spec) -> None:
     torch.set_num_threads(1)
-    group = EnvGroup(env_id, kwargs, seed, indices, info_keys)
+    group = EnvGroup(env_id, kwargs, scaling, seed, indices, info_keys)
     policy = spec.build()
     while True:
         cmd, payload = conn.recv()
@@ -235,6 +241,7 @@ class RolloutWorkers:
         self,
         env_id: str,
         kwargs: dict,
+        scaling: str,
         seed: int,
         num_envs: int,
         num_workers: int,
@@ -248,14 +255,14 @@ class RolloutWorkers:
         self.conns = []
         self.procs = []
         if num_workers == 0:
-            self.local = EnvGroup(env_id, kwargs, seed, list(range(num_envs)), info_keys)
+            self.local = EnvGroup(env_id, kwargs, scaling, seed, list(range(num_envs)), info_keys)
             return
         ctx = mp.get_context("spawn")  # no forked torch/MuJoCo state in the children
         for idx in groups:
             parent, child = ctx.Pipe()
             proc = ctx.Process(
                 target=_worker_main,
-                args=(child, env_id, kwargs, seed, idx.tolist(), info_keys, spec),
+                args=(child, env_id, kwargs, scaling, seed, idx.tolist(), info_keys, spec),
                 daemon=True,
             )
             proc.start()
@@ -330,9 +337,10 @@ class RolloutWorkers:
         self.close()
 
 
-def probe_env(env_id: str, kwargs: dict) -> tuple[int, int]:
+def probe_env(env_id: str, kwargs: dict, scaling: str = "box") -> tuple[int, int, ActionMap]:
+    """(obs_dim, act_dim, action map) of an env, made once and closed."""
     env = make_env(env_id, kwargs)
     try:
-        return space_dims(env)
+        return (*space_dims(env), ActionMap.for_space(env.action_space, scaling))
     finally:
         env.close()

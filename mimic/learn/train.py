@@ -18,6 +18,7 @@ import torch
 from mimic.jobs.rundir import RunDir
 from mimic.learn.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from mimic.learn.config import TrainConfig
+from mimic.learn.envs import ActionMap
 from mimic.learn.evaluate import evaluate_policy, write_eval_record
 from mimic.learn.learners import build_learner
 from mimic.learn.networks import GaussianPolicy, ValueFunction
@@ -28,7 +29,9 @@ class TrainingStopped(Exception):
     """Stopped on request after writing a checkpoint; carries that checkpoint's path."""
 
 
-def build_policy(cfg: TrainConfig, obs_dim: int, act_dim: int) -> tuple[PolicySpec, GaussianPolicy]:
+def build_policy(
+    cfg: TrainConfig, obs_dim: int, act_dim: int, action_map: ActionMap
+) -> tuple[PolicySpec, GaussianPolicy]:
     p = cfg.policy
     spec = PolicySpec(obs_dim, act_dim, p.hidden, p.activation, p.init_std, p.learn_std)
     policy = GaussianPolicy(
@@ -40,6 +43,7 @@ def build_policy(cfg: TrainConfig, obs_dim: int, act_dim: int) -> tuple[PolicySp
         p.learn_std,
         p.init_output_scale,
     )
+    policy.set_action_bounds(action_map.policy_low, action_map.policy_high)
     policy.obs_norm.std_floor = p.obs_norm_std_floor
     policy.obs_norm.max_samples = p.obs_norm_samples
     return spec, policy
@@ -55,8 +59,8 @@ class Trainer:
         torch.set_num_threads(cfg.torch_threads)
         torch.manual_seed(cfg.seed)
         self.generator = torch.Generator().manual_seed(cfg.seed)
-        obs_dim, act_dim = probe_env(cfg.env.id, cfg.env.kwargs)
-        self.spec, self.policy = build_policy(cfg, obs_dim, act_dim)
+        obs_dim, act_dim, action_map = probe_env(cfg.env.id, cfg.env.kwargs, cfg.env.action_scaling)
+        self.spec, self.policy = build_policy(cfg, obs_dim, act_dim, action_map)
         self.value = ValueFunction(
             obs_dim, cfg.policy.value_hidden, cfg.policy.activation, self.policy.obs_norm
         )
@@ -69,6 +73,7 @@ class Trainer:
             self.workers = RolloutWorkers(
                 cfg.env.id,
                 cfg.env.kwargs,
+                cfg.env.action_scaling,
                 cfg.seed,
                 r.num_envs,
                 r.num_workers,
@@ -163,6 +168,7 @@ class Trainer:
             self.cfg.env.id,
             self.cfg.env.kwargs,
             self.cfg.eval_episodes,
+            scaling=self.cfg.env.action_scaling,
             seed=self.cfg.seed + 1_000_003,
         )
         record.update(iteration=self.iteration, samples=self.samples)
