@@ -35,9 +35,7 @@ class ActionMap:
             return cls(np.zeros_like(low), np.ones_like(low), low, high)
         mid = np.where(bounded, (low + high) / 2, 0.0)
         half = np.where(bounded, (high - low) / 2, 1.0)
-        return cls(
-            mid, half, np.where(bounded, -1.0, -np.inf), np.where(bounded, 1.0, np.inf)
-        )
+        return cls(mid, half, np.where(bounded, -1.0, -np.inf), np.where(bounded, 1.0, np.inf))
 
     def to_env(self, a: np.ndarray) -> np.ndarray:
         # clip at the box: exploration noise may push a sample past it

@@ -130,10 +130,11 @@ class Trainer:
         """One iteration; returns its metrics row (without step/wall_time)."""
         cfg = self.cfg
         t0 = time.monotonic()
-        if self.workers is None:
+        if self.workers is None:  # offline learners (BC): no env steps
             metrics = self.learner.update(None, self.generator)
+            self.samples += int(metrics.pop("samples"))
             self.iteration += 1
-            return metrics
+            return {"samples": float(self.samples), "iteration_s": time.monotonic() - t0, **metrics}
         rate = cfg.rollout.exploration.rate(self.samples)
         batch = self.workers.collect(
             self.policy,

@@ -1,0 +1,9 @@
+# Runs in seconds: PPO on InvertedPendulum-v5 with tiny networks (CI smoke test).
+env: {id: InvertedPendulum-v5}
+algo: {name: ppo, gamma: 0.99, epochs: 2, minibatch_size: 64, actor_lr: 3.0e-4,
+       actor_weight_decay: 0.0}
+policy: {hidden: [16], value_hidden: [16], activation: tanh, init_std: 0.5, learn_std: true}
+rollout: {samples_per_iter: 256, num_envs: 2}
+iterations: 3
+checkpoint_every: 2
+eval_episodes: 1

@@ -1,0 +1,152 @@
+"""Adversarial motion priors (thesis §5.2; spec §10): PPO on a style reward from a
+least-squares discriminator over 226-D transition features φ(s_t, s_{t-1}).
+
+    L_D = ½·( mean_expert ½(D(x) - 1)² + mean_agent ½(D(x) + 1)² )
+        + w_gp · ½·mean_expert ‖∇_x D(x)‖²        (x: the normalised expert input)
+        + w_logit · ½‖W_logit‖² + w_decay · ½ Σ‖W‖²
+
+    r_style = scale · max(0, 1 - ¼·(D(x) - 1)²)         (scale 2: r ∈ [0, 2])
+    r       = (1 - λ)·r_style + λ·r_task
+
+Agent features come from the env's info["amp_obs"]; expert features are drawn from the clip
+(one per agent step) by the env's expert sampler. Both go through fixed-size replay buffers.
+"""
+
+import json
+import math
+
+import numpy as np
+import torch
+from torch import nn
+
+from mimic.learn.config import AMPConfig, TrainConfig
+from mimic.learn.envs import make_env
+from mimic.learn.networks import Discriminator, GaussianPolicy, ValueFunction, weight_l2
+from mimic.learn.ppo import PPO
+from mimic.learn.replay import ReplayBuffer
+from mimic.learn.rollout import Batch
+
+
+def lsgan_loss(d_expert: torch.Tensor, d_agent: torch.Tensor) -> torch.Tensor:
+    return 0.5 * (0.5 * (d_expert - 1).pow(2).mean() + 0.5 * (d_agent + 1).pow(2).mean())
+
+
+def gradient_penalty(disc: Discriminator, x_norm: torch.Tensor) -> torch.Tensor:
+    """½·mean ‖∇_x D(x)‖² at normalised inputs, differentiable w.r.t. D's weights."""
+    x = x_norm.detach().requires_grad_(True)
+    (grad,) = torch.autograd.grad(disc.forward_normalised(x).sum(), x, create_graph=True)
+    return 0.5 * grad.pow(2).sum(-1).mean()
+
+
+def style_reward(logits: torch.Tensor, scale: float) -> torch.Tensor:
+    return scale * (1 - 0.25 * (logits - 1).pow(2)).clamp_min(0)
+
+
+class ExpertSampler:
+    """Expert AMP features from the env's clip: env.unwrapped.sample_expert_amp_obs(n, rng)."""
+
+    def __init__(self, env_id: str, kwargs: dict, seed: int):
+        self.env = make_env(env_id, kwargs)
+        self.sample_fn = getattr(self.env.unwrapped, "sample_expert_amp_obs", None)
+        if self.sample_fn is None:
+            raise ValueError(
+                f"env {env_id!r} has no expert AMP samples (sample_expert_amp_obs); "
+                "AMP needs one of MimicLab's AMP/imitate envs"
+            )
+        self.rng = np.random.default_rng([seed, 0xA3])
+
+    def __call__(self, n: int) -> np.ndarray:
+        return np.asarray(self.sample_fn(n, self.rng), dtype=np.float32)
+
+
+class AMP:
+    info_keys = ["amp_obs"]
+    needs_rollouts = True
+
+    def __init__(
+        self, policy: GaussianPolicy, value: ValueFunction, cfg: AMPConfig, train: TrainConfig
+    ):
+        self.cfg = cfg
+        self.ppo = PPO(policy, value, cfg)
+        self.expert = ExpertSampler(train.env.id, train.env.kwargs, train.seed)
+        dim = self.expert(1).shape[1]
+        d = cfg.disc
+        self.disc = Discriminator(dim, d.hidden, d.init_output_scale, d.obs_norm_samples)
+        self.disc_opt = torch.optim.Adam(self.disc.parameters(), lr=d.lr)
+        self.expert_buffer = ReplayBuffer(cfg.expert_buffer, dim)
+        self.agent_buffer = ReplayBuffer(cfg.agent_buffer, dim)
+
+    def update(self, batch: Batch, generator: torch.Generator) -> dict[str, float]:
+        cfg = self.cfg
+        agent = torch.as_tensor(batch.extras["amp_obs"])
+        expert = torch.as_tensor(self.expert(len(batch)))
+        self.disc.in_norm.update(torch.cat([expert, agent]))
+        with torch.no_grad():
+            r_style = style_reward(self.disc(agent), cfg.style_reward_scale).numpy()
+        rewards = (1 - cfg.task_reward_lerp) * r_style + cfg.task_reward_lerp * batch.rewards
+        stats = self.ppo.update(batch, generator, rewards=rewards)
+        self.expert_buffer.add(expert, generator)
+        self.agent_buffer.add(agent, generator)
+        stats.update(self.update_discriminator(len(batch), generator))
+        stats["style_reward_mean"] = float(r_style.mean())
+        stats["task_reward_mean"] = float(batch.rewards.mean())
+        return stats
+
+    def discriminator_loss(
+        self, expert: torch.Tensor, agent: torch.Tensor
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        cfg = self.cfg
+        x_e, x_a = self.disc.in_norm(expert), self.disc.in_norm(agent)
+        d_e, d_a = self.disc.forward_normalised(x_e), self.disc.forward_normalised(x_a)
+        gan = lsgan_loss(d_e, d_a)
+        gp = gradient_penalty(self.disc, x_e)
+        logit_reg = 0.5 * self.disc.logit.weight.pow(2).sum()
+        decay = weight_l2(self.disc)
+        loss = gan + cfg.grad_penalty * gp + cfg.disc.logit_reg * logit_reg
+        loss = loss + cfg.disc.weight_decay * decay
+        accuracy = 0.5 * ((d_e > 0).float().mean() + (d_a < 0).float().mean())
+        terms = {
+            "disc_loss": gan,
+            "disc_grad_penalty": gp,
+            "disc_accuracy": accuracy,
+            "disc_expert_score": d_e.mean(),
+            "disc_agent_score": d_a.mean(),
+        }
+        return loss, terms
+
+    def update_discriminator(self, n: int, generator: torch.Generator) -> dict[str, float]:
+        d = self.cfg.disc
+        steps = math.ceil(d.steps_per_batch * n / d.batch_size)
+        logs: dict[str, list[float]] = {}
+        for _ in range(steps):
+            expert = self.expert_buffer.sample(d.batch_size, generator)
+            agent = self.agent_buffer.sample(d.batch_size, generator)
+            loss, terms = self.discriminator_loss(expert, agent)
+            self.disc_opt.zero_grad()
+            loss.backward()
+            self.disc_opt.step()
+            for k, v in terms.items():
+                logs.setdefault(k, []).append(v.item())
+        return {k: float(np.mean(v)) for k, v in logs.items()}
+
+    def networks(self) -> dict[str, nn.Module]:
+        return {**self.ppo.networks(), "discriminator": self.disc}
+
+    def optimiser_states(self) -> dict:
+        return {**self.ppo.optimiser_states(), "discriminator": self.disc_opt.state_dict()}
+
+    def load_optimiser_states(self, states: dict) -> None:
+        self.ppo.load_optimiser_states(states)
+        self.disc_opt.load_state_dict(states["discriminator"])
+
+    def extra_state(self) -> dict:
+        return {
+            "expert_buffer": self.expert_buffer.state(),
+            "agent_buffer": self.agent_buffer.state(),
+            "expert_rng": json.dumps(self.expert.rng.bit_generator.state),
+        }
+
+    def load_extra_state(self, state: dict) -> None:
+        self.expert_buffer.load_state(state["expert_buffer"])
+        self.agent_buffer.load_state(state["agent_buffer"])
+        self.expert.rng.bit_generator.state = json.loads(state["expert_rng"])

@@ -1,0 +1,111 @@
+"""GAIL and GAIfO (thesis §3.2): PPO on the reward of a cross-entropy discriminator.
+
+GAIL's discriminator sees (s, a); GAIfO's sees (s, s') and so needs no expert actions.
+With D(x) = σ(logit(x)) the probability that x is the expert's:
+
+    L_D = -mean_expert log D(x) - mean_agent log(1 - D(x))   (+ optional regularisers)
+    r   = -log(1 - D(x)) = softplus(logit(x))                 (mixed with the task reward)
+"""
+
+import math
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from mimic.learn.config import GAILConfig, TrainConfig
+from mimic.learn.expert import load_expert_data
+from mimic.learn.networks import Discriminator, GaussianPolicy, ValueFunction, weight_l2
+from mimic.learn.ppo import PPO
+from mimic.learn.rollout import Batch
+
+
+def cross_entropy_loss(logit_expert: torch.Tensor, logit_agent: torch.Tensor) -> torch.Tensor:
+    expert = F.binary_cross_entropy_with_logits(logit_expert, torch.ones_like(logit_expert))
+    agent = F.binary_cross_entropy_with_logits(logit_agent, torch.zeros_like(logit_agent))
+    return expert + agent
+
+
+def gail_reward(logits: torch.Tensor) -> torch.Tensor:
+    return F.softplus(logits)  # -log(1 - σ(l))
+
+
+class GAIL:
+    info_keys: list[str] = []
+    needs_rollouts = True
+
+    def __init__(
+        self, policy: GaussianPolicy, value: ValueFunction, cfg: GAILConfig, train: TrainConfig
+    ):
+        self.cfg = cfg
+        self.ppo = PPO(policy, value, cfg)
+        env = train.env
+        data = load_expert_data(cfg.expert, env.id, env.kwargs, env.action_scaling, train.seed)
+        second = "actions" if cfg.name == "gail" else "next_obs"
+        if second not in data:
+            raise ValueError(f"{cfg.name} needs expert {second!r}, the expert data has none")
+        self.expert = torch.as_tensor(np.concatenate([data["obs"], data[second]], axis=1))
+        d = cfg.disc
+        self.disc = Discriminator(
+            self.expert.shape[1], d.hidden, d.init_output_scale, d.obs_norm_samples
+        )
+        self.disc.in_norm.update(self.expert)
+        self.disc_opt = torch.optim.Adam(self.disc.parameters(), lr=d.lr)
+
+    def disc_inputs(self, batch: Batch) -> torch.Tensor:
+        second = batch.actions if self.cfg.name == "gail" else batch.next_obs
+        return torch.as_tensor(np.concatenate([batch.obs, second], axis=1))
+
+    def update(self, batch: Batch, generator: torch.Generator) -> dict[str, float]:
+        cfg = self.cfg
+        agent = self.disc_inputs(batch)
+        with torch.no_grad():
+            r_gail = gail_reward(self.disc(agent)).numpy().astype(np.float64)
+        rewards = (1 - cfg.task_reward_lerp) * r_gail + cfg.task_reward_lerp * batch.rewards
+        stats = self.ppo.update(batch, generator, rewards=rewards)
+        stats.update(self.update_discriminator(agent, generator))
+        stats["gail_reward_mean"] = float(r_gail.mean())
+        return stats
+
+    def update_discriminator(self, agent: torch.Tensor, generator) -> dict[str, float]:
+        d = self.cfg.disc
+        steps = math.ceil(d.steps_per_batch * len(agent) / d.batch_size)
+        logs: dict[str, list[float]] = {}
+        for _ in range(steps):
+            e = self.expert[
+                torch.randint(0, len(self.expert), (d.batch_size,), generator=generator)
+            ]
+            a = agent[torch.randint(0, len(agent), (d.batch_size,), generator=generator)]
+            le, la = self.disc(e), self.disc(a)
+            ce = cross_entropy_loss(le, la)
+            loss = ce + d.logit_reg * 0.5 * self.disc.logit.weight.pow(2).sum()
+            loss = loss + d.weight_decay * weight_l2(self.disc)
+            self.disc_opt.zero_grad()
+            loss.backward()
+            self.disc_opt.step()
+            acc = 0.5 * ((le > 0).float().mean() + (la < 0).float().mean())
+            for k, v in (
+                ("disc_loss", ce),
+                ("disc_accuracy", acc),
+                ("disc_expert_score", le.mean()),
+                ("disc_agent_score", la.mean()),
+            ):
+                logs.setdefault(k, []).append(v.item())
+        return {k: float(np.mean(v)) for k, v in logs.items()}
+
+    def networks(self) -> dict[str, nn.Module]:
+        return {**self.ppo.networks(), "discriminator": self.disc}
+
+    def optimiser_states(self) -> dict:
+        return {**self.ppo.optimiser_states(), "discriminator": self.disc_opt.state_dict()}
+
+    def load_optimiser_states(self, states: dict) -> None:
+        self.ppo.load_optimiser_states(states)
+        self.disc_opt.load_state_dict(states["discriminator"])
+
+    def extra_state(self) -> dict:
+        return {}
+
+    def load_extra_state(self, state: dict) -> None:
+        pass
