@@ -54,9 +54,15 @@ class Database:
 
     @contextmanager
     def session(self) -> Iterator[Session]:
-        """A session whose transaction commits on success and rolls back on error."""
-        with self.sessions() as s, s.begin():
-            yield s
+        """A session that commits on success and rolls back on error (it may also commit
+        midway, e.g. before publishing a message about what it wrote)."""
+        with self.sessions() as s:
+            try:
+                yield s
+                s.commit()
+            except BaseException:
+                s.rollback()
+                raise
 
     def migrate(self) -> None:
         """Bring the schema to the newest Alembic revision."""

@@ -1,0 +1,70 @@
+"""The FastAPI application: /api (token required except health/ready) and the dashboard."""
+
+from fastapi import APIRouter, Depends, FastAPI
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import HTMLResponse
+from fastapi.staticfiles import StaticFiles
+from starlette.middleware.trustedhost import TrustedHostMiddleware
+
+from backend.auth import require_token
+from backend.db import Database
+from backend.limits import BodySizeLimit
+from backend.queue import JobQueue
+from backend.routes import artifacts, experiments, health, jobs, metrics, motions, workers
+from backend.settings import Settings
+
+MULTIPART_OVERHEAD = 64 * 1024  # boundaries and part headers around an upload
+
+NOT_BUILT = """<!doctype html><title>MimicLab</title>
+<p>The dashboard is not built. Run <code>make run</code> (or <code>make frontend</code>).
+The API is at <a href="/api/docs">/api/docs</a>.</p>"""
+
+
+def create_app(
+    settings: Settings | None = None, db: Database | None = None, queue: JobQueue | None = None
+) -> FastAPI:
+    settings = settings or Settings()
+    app = FastAPI(
+        title="MimicLab",
+        version="0.1.0",
+        description="Imitation-learning jobs on simulated characters: submit, follow, fetch.",
+        openapi_url="/api/openapi.json",
+        docs_url="/api/docs",
+        redoc_url=None,
+    )
+    app.state.settings = settings
+    app.state.db = db or Database(settings.db_url)
+    app.state.queue = queue or JobQueue(settings)
+
+    app.include_router(health.router, prefix="/api")
+    protected = APIRouter(prefix="/api", dependencies=[Depends(require_token)])
+    for module in (jobs, experiments, metrics, artifacts, motions, workers):
+        protected.include_router(module.router)
+    app.include_router(protected)
+
+    dist = settings.frontend_dir
+    if (dist / "index.html").exists():
+        app.mount("/", StaticFiles(directory=dist, html=True), name="dashboard")
+    else:
+
+        @app.get("/", include_in_schema=False)
+        def not_built() -> HTMLResponse:
+            return HTMLResponse(NOT_BUILT)
+
+    # Outermost last: trusted hosts, then CORS, then body limits.
+    upload_limit = settings.max_upload_bytes + MULTIPART_OVERHEAD
+    app.add_middleware(
+        BodySizeLimit,
+        default=settings.max_request_bytes,
+        by_path={("POST", "/api/motions"): max(upload_limit, settings.max_request_bytes)},
+    )
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["GET", "POST", "PATCH"],
+            allow_headers=["Authorization", "Content-Type", "Last-Event-ID", "Range"],
+            expose_headers=["Content-Range", "Accept-Ranges"],
+        )
+    app.add_middleware(TrustedHostMiddleware, allowed_hosts=settings.allowed_hosts)
+    return app

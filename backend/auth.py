@@ -1,0 +1,59 @@
+"""API tokens: random secrets shown once, stored as SHA-256 digests, checked per request.
+
+A token has 256 bits of entropy, so a fast hash is enough: there is nothing to brute-force
+that a slow password hash would protect.
+"""
+
+import hashlib
+import secrets
+from datetime import timedelta
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Request
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sqlalchemy import select, update
+
+from backend.db import Database
+from backend.models import ApiToken, utcnow
+
+PREFIX = "mlt_"
+bearer = HTTPBearer(auto_error=False, description="a token from `mimiclab token create`")
+
+
+def hash_token(token: str) -> str:
+    return hashlib.sha256(token.encode()).hexdigest()
+
+
+def create_token(db: Database, name: str) -> str:
+    """A new token; only its digest is stored, so this is the one time it can be shown."""
+    token = PREFIX + secrets.token_urlsafe(32)
+    with db.session() as s:
+        s.add(ApiToken(name=name, token_hash=hash_token(token), prefix=token[:10]))
+    return token
+
+
+def count_tokens(db: Database) -> int:
+    with db.session() as s:
+        return len(s.scalars(select(ApiToken.id).where(ApiToken.revoked_at.is_(None))).all())
+
+
+def require_token(
+    request: Request, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]
+) -> int:
+    """The caller's token id; 401 without a valid bearer token."""
+    if credentials is None or credentials.scheme.lower() != "bearer":
+        raise HTTPException(401, "missing bearer token", headers={"WWW-Authenticate": "Bearer"})
+    db: Database = request.app.state.db
+    digest = hash_token(credentials.credentials)
+    with db.session() as s:
+        token = s.scalar(
+            select(ApiToken).where(ApiToken.token_hash == digest, ApiToken.revoked_at.is_(None))
+        )
+        if token is None:
+            raise HTTPException(
+                401, "invalid or revoked token", headers={"WWW-Authenticate": "Bearer"}
+            )
+        now = utcnow()
+        if token.last_used_at is None or now - token.last_used_at > timedelta(minutes=1):
+            s.execute(update(ApiToken).where(ApiToken.id == token.id).values(last_used_at=now))
+        return token.id

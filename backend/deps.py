@@ -1,0 +1,43 @@
+"""FastAPI dependencies: the database session, settings and queue of the running app."""
+
+from collections.abc import Iterator
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Request
+from sqlalchemy.orm import Session
+
+from backend.db import Database
+from backend.models import Job
+from backend.queue import JobQueue
+from backend.settings import Settings
+
+
+def get_db(request: Request) -> Database:
+    return request.app.state.db
+
+
+def get_settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+def get_queue(request: Request) -> JobQueue:
+    return request.app.state.queue
+
+
+def get_session(db: Annotated[Database, Depends(get_db)]) -> Iterator[Session]:
+    with db.session() as s:
+        yield s
+
+
+# scope="function": the transaction commits before the response is sent, and a streaming
+# response holds no session (SQLite would keep its write lock for the whole stream)
+DbSession = Annotated[Session, Depends(get_session, scope="function")]
+AppSettings = Annotated[Settings, Depends(get_settings)]
+Queue = Annotated[JobQueue, Depends(get_queue)]
+
+
+def job_or_404(s: Session, job_id: int) -> Job:
+    job = s.get(Job, job_id)
+    if job is None:
+        raise HTTPException(404, f"no job {job_id}")
+    return job

@@ -1,0 +1,211 @@
+"""Jobs: submit (validated by the engine's schema), list, detail, cancel, retry, clone."""
+
+import copy
+import json
+from typing import Annotated, Any
+
+from fastapi import APIRouter, HTTPException, Query, Response
+from pydantic import ValidationError
+from sqlalchemy import func, select
+from sqlalchemy.orm import Session
+
+from backend import lifecycle
+from backend.deps import AppSettings, DbSession, Queue, job_or_404
+from backend.models import Experiment, Job, JobEvent, utcnow
+from backend.schemas import (
+    INT32_MAX,
+    JobClone,
+    JobDetail,
+    JobEventOut,
+    JobOut,
+    JobPage,
+    JobState,
+    JobSubmit,
+    KindOut,
+    Progress,
+    RowId,
+)
+from mimic.jobs import job_kinds
+
+router = APIRouter(tags=["jobs"])
+
+
+def job_out(job: Job) -> dict[str, Any]:
+    now = utcnow()
+    queued_s = run_s = None
+    if job.started_at is not None:
+        queued_s = (job.started_at - job.created_at).total_seconds()
+        run_s = ((job.finished_at or now) - job.started_at).total_seconds()
+    fields = {c: getattr(job, c) for c in JobOut.model_fields if hasattr(job, c)}
+    fields.update(
+        progress=Progress(done=job.progress_done, total=job.progress_total, unit=job.progress_unit),
+        queued_s=queued_s,
+        run_s=run_s,
+    )
+    return fields
+
+
+def validation_detail(e: ValidationError, prefix: tuple[str, ...]) -> list[dict[str, Any]]:
+    errors = json.loads(e.json(include_url=False))
+    for err in errors:
+        err["loc"] = [*prefix, *err["loc"]]
+    return errors
+
+
+def validated_config(kind: str, config: dict[str, Any]) -> dict[str, Any]:
+    """The resolved config (defaults filled in); 422 naming the field otherwise."""
+    kinds = job_kinds()
+    if kind not in kinds:
+        msg = f"unknown job kind {kind!r}; known kinds: {', '.join(kinds)}"
+        raise HTTPException(422, [{"loc": ["body", "kind"], "msg": msg, "type": "value_error"}])
+    try:
+        model = kinds[kind].config_model.model_validate(config)
+    except ValidationError as e:
+        raise HTTPException(422, validation_detail(e, ("body", "config"))) from None
+    return model.model_dump(mode="json")
+
+
+def check_experiment(s: Session, experiment_id: int | None) -> None:
+    if experiment_id is not None and s.get(Experiment, experiment_id) is None:
+        msg = f"no experiment {experiment_id}"
+        raise HTTPException(
+            422, [{"loc": ["body", "experiment_id"], "msg": msg, "type": "value_error"}]
+        )
+
+
+def enqueue(s: Session, queue, job_id: int) -> None:
+    """Commit the job, then publish; if the broker is down, reconciliation publishes later."""
+    s.commit()
+    try:
+        queue.publish(job_id)
+    except Exception:
+        return
+    lifecycle.mark_enqueued(s, [job_id])
+
+
+@router.get("/kinds")
+def list_kinds() -> list[KindOut]:
+    return [
+        KindOut(
+            name=k.name, description=k.description, config_schema=k.config_model.model_json_schema()
+        )
+        for k in job_kinds().values()
+    ]
+
+
+@router.post("/jobs", status_code=201, responses={422: {"description": "invalid kind or config"}})
+def submit_job(body: JobSubmit, s: DbSession, settings: AppSettings, queue: Queue) -> JobOut:
+    config = validated_config(body.kind, body.config)
+    check_experiment(s, body.experiment_id)
+    job = lifecycle.create_job(
+        s,
+        body.kind,
+        config,
+        max_attempts=body.max_attempts or settings.max_attempts,
+        name=body.name,
+        experiment_id=body.experiment_id,
+    )
+    enqueue(s, queue, job.id)
+    return JobOut(**job_out(job))
+
+
+@router.get("/jobs")
+def list_jobs(
+    s: DbSession,
+    state: Annotated[JobState | None, Query()] = None,
+    kind: Annotated[str | None, Query(max_length=64)] = None,
+    experiment_id: Annotated[int | None, Query(ge=1, le=INT32_MAX)] = None,
+    limit: Annotated[int, Query(ge=1, le=500)] = 50,
+    offset: Annotated[int, Query(ge=0, le=INT32_MAX)] = 0,
+) -> JobPage:
+    cond = []
+    if state is not None:
+        cond.append(Job.state == state)
+    if kind is not None:
+        cond.append(Job.kind == kind)
+    if experiment_id is not None:
+        cond.append(Job.experiment_id == experiment_id)
+    total = s.scalar(select(func.count(Job.id)).where(*cond)) or 0
+    jobs = s.scalars(
+        select(Job).where(*cond).order_by(Job.id.desc()).limit(limit).offset(offset)
+    ).all()
+    return JobPage(
+        items=[JobOut(**job_out(j)) for j in jobs], total=total, limit=limit, offset=offset
+    )
+
+
+@router.get("/jobs/{job_id}")
+def get_job(job_id: RowId, s: DbSession) -> JobDetail:
+    job = job_or_404(s, job_id)
+    events = s.scalars(select(JobEvent).where(JobEvent.job_id == job_id).order_by(JobEvent.id))
+    return JobDetail(**job_out(job), events=[JobEventOut.model_validate(e) for e in events])
+
+
+@router.post("/jobs/{job_id}/cancel", responses={409: {"description": "already finished"}})
+def cancel_job(job_id: RowId, s: DbSession) -> JobOut:
+    job = job_or_404(s, job_id)
+    try:
+        lifecycle.request_cancel(s, job)
+    except lifecycle.TransitionError as e:
+        raise HTTPException(409, str(e)) from None
+    s.flush()
+    s.refresh(job)
+    return JobOut(**job_out(job))
+
+
+@router.post("/jobs/{job_id}/retry", responses={409: {"description": "not failed or cancelled"}})
+def retry_job(job_id: RowId, s: DbSession, settings: AppSettings, queue: Queue) -> JobOut:
+    job = job_or_404(s, job_id)
+    try:
+        lifecycle.retry(s, job, settings.max_attempts)
+    except lifecycle.TransitionError as e:
+        raise HTTPException(409, str(e)) from None
+    enqueue(s, queue, job_id)
+    s.refresh(job)
+    return JobOut(**job_out(job))
+
+
+def merge(base: dict[str, Any], overrides: dict[str, Any]) -> dict[str, Any]:
+    out = copy.deepcopy(base)
+    for key, value in overrides.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+@router.post("/jobs/{job_id}/clone", status_code=201, responses={422: {"description": "invalid"}})
+def clone_job(
+    job_id: RowId, body: JobClone, s: DbSession, settings: AppSettings, queue: Queue
+) -> JobOut:
+    source = job_or_404(s, job_id)
+    config = validated_config(source.kind, merge(source.config, body.overrides))
+    experiment_id = body.experiment_id if body.experiment_id is not None else source.experiment_id
+    check_experiment(s, experiment_id)
+    job = lifecycle.create_job(
+        s,
+        source.kind,
+        config,
+        max_attempts=settings.max_attempts,
+        name=body.name or source.name,
+        experiment_id=experiment_id,
+        source_job_id=source.id,
+    )
+    enqueue(s, queue, job.id)
+    return JobOut(**job_out(job))
+
+
+@router.get(
+    "/jobs/{job_id}/log", response_class=Response, responses={200: {"content": {"text/plain": {}}}}
+)
+def job_log(job_id: RowId, s: DbSession, settings: AppSettings) -> Response:
+    """The run's console output (the last 64 KiB), where this API shares the workers' disk."""
+    job_or_404(s, job_id)
+    path = settings.runs_dir / str(job_id) / "log.txt"
+    if not path.exists():
+        return Response("", media_type="text/plain")
+    with path.open("rb") as f:
+        size = path.stat().st_size
+        f.seek(max(0, size - 65536))
+        return Response(f.read(), media_type="text/plain")

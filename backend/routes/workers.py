@@ -1,0 +1,32 @@
+"""Workers: their heartbeat, state and running jobs."""
+
+from fastapi import APIRouter
+from sqlalchemy import select
+
+from backend.deps import DbSession
+from backend.models import RUNNING, Job, Worker
+from backend.schemas import WorkerOut
+
+router = APIRouter(tags=["workers"])
+
+
+@router.get("/workers")
+def list_workers(s: DbSession) -> list[WorkerOut]:
+    running: dict[str, list[int]] = {}
+    for job_id, worker_id in s.execute(
+        select(Job.id, Job.worker_id).where(Job.state == RUNNING).order_by(Job.id)
+    ):
+        running.setdefault(worker_id, []).append(job_id)
+    return [
+        WorkerOut(
+            id=w.id,
+            hostname=w.hostname,
+            pid=w.pid,
+            state=w.state,
+            concurrency=w.concurrency,
+            started_at=w.started_at,
+            heartbeat_at=w.heartbeat_at,
+            running_jobs=running.get(w.id, []),
+        )
+        for w in s.scalars(select(Worker).order_by(Worker.heartbeat_at.desc()))
+    ]

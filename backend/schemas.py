@@ -1,0 +1,204 @@
+"""Request and response bodies of the REST API."""
+
+from datetime import datetime
+from typing import Annotated, Any, Literal
+
+from fastapi import Path
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+
+
+def _no_nul(value: str) -> str:
+    if "\x00" in value:
+        raise ValueError("text must not contain NUL characters")
+    return value
+
+
+Text = Annotated[str, AfterValidator(_no_nul)]
+Name = Annotated[str, Field(min_length=1, max_length=200), AfterValidator(_no_nul)]
+INT32_MAX = 2**31 - 1
+INT64 = 2**63 - 1
+JobState = Literal["queued", "running", "succeeded", "failed", "cancelled"]
+RowId = Annotated[int, Path(ge=1, le=INT32_MAX)]
+OpaqueId = Annotated[str, Path(pattern=r"^[0-9a-f]{32}$")]
+
+
+class Progress(BaseModel):
+    done: float | None
+    total: float | None
+    unit: str | None
+
+
+class JobSubmit(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    kind: Text = Field(max_length=64, description="a kind from GET /api/kinds")
+    config: dict[str, Any] = Field(default_factory=dict, description="validated by the kind")
+    name: Name | None = None
+    experiment_id: int | None = Field(None, ge=1, le=INT32_MAX)
+    max_attempts: int | None = Field(None, ge=1, le=100)
+
+
+class JobClone(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    overrides: dict[str, Any] = Field(
+        default_factory=dict, description="merged into the source config (nested mappings merge)"
+    )
+    name: Name | None = None
+    experiment_id: int | None = Field(None, ge=1, le=INT32_MAX)
+
+
+class JobOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    kind: str
+    name: str | None
+    experiment_id: int | None
+    config: dict[str, Any]
+    state: str
+    cancel_requested: bool
+    attempts: int
+    max_attempts: int
+    worker_id: str | None
+    progress: Progress
+    checkpoint_step: int | None
+    error: str | None
+    result: dict[str, Any] | None
+    source_job_id: int | None
+    created_at: datetime
+    started_at: datetime | None
+    finished_at: datetime | None
+    heartbeat_at: datetime | None
+    queued_s: float | None = Field(description="created -> first start")
+    run_s: float | None = Field(description="first start -> finish (or now)")
+
+
+class JobEventOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    at: datetime
+    type: str
+    attempt: int
+    message: str
+
+
+class JobDetail(JobOut):
+    events: list[JobEventOut]
+
+
+class JobPage(BaseModel):
+    items: list[JobOut]
+    total: int
+    limit: int
+    offset: int
+
+
+class KindOut(BaseModel):
+    name: str
+    description: str
+    config_schema: dict[str, Any]
+
+
+class ExperimentIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    name: Name
+    tags: list[Annotated[Text, Field(max_length=64)]] = Field(default_factory=list, max_length=50)
+    notes: Annotated[Text, Field(max_length=100_000)] = ""
+
+
+class ExperimentPatch(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    name: Name | None = None
+    tags: list[Annotated[Text, Field(max_length=64)]] | None = Field(None, max_length=50)
+    notes: Annotated[Text, Field(max_length=100_000)] | None = None
+
+
+class ExperimentOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: int
+    name: str
+    tags: list[str]
+    notes: str
+    created_at: datetime
+    jobs: dict[str, int] = Field(default_factory=dict, description="job count per state")
+
+
+class MetricSeries(BaseModel):
+    name: str
+    count: int = Field(description="rows in the requested step range")
+    downsampled: bool
+    step: list[float] = Field(description="bucket mean step when downsampled")
+    wall_time: list[float]
+    value: list[float] = Field(description="bucket mean when downsampled")
+    min: list[float]
+    max: list[float]
+
+
+class MetricsOut(BaseModel):
+    job_id: int
+    series: list[MetricSeries]
+
+
+class MetricNameOut(BaseModel):
+    name: str
+    count: int
+    last_step: int
+
+
+class ClipOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: str
+    job_id: int
+    name: str
+    size: int
+    created_at: datetime
+    video_url: str
+    poster_url: str | None
+
+
+class CheckpointOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: str
+    job_id: int
+    step: int
+    filename: str
+    size: int
+    sha256: str
+    created_at: datetime
+    download_url: str
+
+
+class MotionOut(BaseModel):
+    name: str
+    source: str = Field(description="shipped | uploaded")
+    id: str | None = None
+    num_frames: int
+    duration: float
+    loop: str
+
+
+class MotionDetail(MotionOut):
+    fps: float
+    joint_names: list[str]
+    parents: list[int]
+    frames: list[list[list[float]]] = Field(description="[frame][joint] = [x, y, z], y up")
+
+
+class WorkerOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    id: str
+    hostname: str
+    pid: int
+    state: str
+    concurrency: int
+    started_at: datetime
+    heartbeat_at: datetime
+    running_jobs: list[int]
