@@ -1,0 +1,194 @@
+"""`mimiclab`: run the service (serve, worker, migrate), make tokens, and use it as a client."""
+
+import argparse
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+from backend.settings import Settings
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="mimiclab", description="MimicLab service")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    serve = sub.add_parser("serve", help="API + dashboard + one worker (embedded defaults)")
+    serve.add_argument("--host", help="default $MIMICLAB_HOST or 127.0.0.1")
+    serve.add_argument("--port", type=int, help="default $MIMICLAB_PORT or 8000")
+    serve.add_argument("--no-worker", action="store_true", help="the API only")
+    serve.set_defaults(func=cmd_serve)
+
+    sub.add_parser("worker", help="one Celery worker").set_defaults(func=cmd_worker)
+    sub.add_parser("migrate", help="bring the database schema up to date").set_defaults(
+        func=cmd_migrate
+    )
+
+    token = sub.add_parser("token", help="API tokens").add_subparsers(dest="action", required=True)
+    create = token.add_parser("create", help="print a new token (its last line)")
+    create.add_argument("--name", required=True)
+    create.set_defaults(func=cmd_token_create)
+
+    def client_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--url", default=os.environ.get("MIMICLAB_URL"), help="$MIMICLAB_URL")
+        p.add_argument("--token", default=os.environ.get("MIMICLAB_TOKEN"), help="$MIMICLAB_TOKEN")
+
+    submit = sub.add_parser("submit", help="submit a job from a YAML file {kind, config, ...}")
+    submit.add_argument("file", type=Path)
+    submit.add_argument("--follow", action="store_true", help="stream metrics until it ends")
+    submit.add_argument("--download", type=Path, metavar="DIR", help="then fetch its artifacts")
+    client_args(submit)
+    submit.set_defaults(func=cmd_submit)
+
+    follow = sub.add_parser("follow", help="stream a job's metrics and state until it ends")
+    follow.add_argument("job_id", type=int)
+    client_args(follow)
+    follow.set_defaults(func=cmd_follow)
+
+    download = sub.add_parser("download", help="fetch a job's clips, checkpoints and metrics")
+    download.add_argument("job_id", type=int)
+    download.add_argument("-o", "--out", type=Path, default=None, help="default ./job<ID>")
+    client_args(download)
+    download.set_defaults(func=cmd_download)
+
+    cancel = sub.add_parser("cancel", help="cancel a job")
+    cancel.add_argument("job_id", type=int)
+    client_args(cancel)
+    cancel.set_defaults(func=cmd_cancel)
+
+    args = parser.parse_args(argv)
+    from backend.client import ApiError
+
+    try:
+        return args.func(args) or 0
+    except (ApiError, OSError, ValueError) as e:
+        print(f"mimiclab: error: {e}", file=sys.stderr)
+        return 2
+
+
+# -- service -----------------------------------------------------------------------------
+def _database(settings: Settings):
+    from backend.db import Database
+
+    db = Database(settings.db_url)
+    db.migrate()
+    return db
+
+
+def cmd_migrate(args) -> int:
+    settings = Settings()
+    _database(settings)
+    print(f"database at head: {settings.db_url.split('@')[-1]}")
+    return 0
+
+
+def cmd_token_create(args) -> int:
+    from backend.auth import create_token
+
+    token = create_token(_database(Settings()), args.name)
+    print(f"token {args.name!r} created; it is shown only this once:")
+    print(token)
+    return 0
+
+
+def cmd_worker(args) -> int:
+    from worker.__main__ import main as worker_main
+
+    worker_main([])
+    return 0
+
+
+def cmd_serve(args) -> int:
+    import uvicorn
+
+    from backend.app import create_app
+    from backend.auth import count_tokens, create_token
+
+    settings = Settings()
+    if args.host:
+        settings.host = args.host
+    if args.port:
+        settings.port = args.port
+    db = _database(settings)
+    if count_tokens(db) == 0:
+        print("no API token yet; created one (save it, it is shown only once):")
+        print(f"    {create_token(db, 'first')}", flush=True)
+    worker = None
+    if not args.no_worker:
+        worker = subprocess.Popen([sys.executable, "-m", "worker"])
+    print(f"MimicLab on http://{settings.host}:{settings.port}/ (home {settings.home})", flush=True)
+    try:
+        uvicorn.run(create_app(settings, db), host=settings.host, port=settings.port)
+    finally:
+        if worker is not None:
+            _stop(worker, settings.cancel_grace_s + 15)
+    return 0
+
+
+def _stop(proc: subprocess.Popen, grace: float) -> None:
+    """Warm shutdown: the worker checkpoints and re-queues its running job, then exits."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.wait(grace)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+# -- client ------------------------------------------------------------------------------
+def _client(args):
+    from backend.client import Client
+
+    settings = Settings()
+    return Client(args.url or f"http://127.0.0.1:{settings.port}", args.token)
+
+
+def cmd_submit(args) -> int:
+    doc = yaml.safe_load(args.file.read_text())
+    if not isinstance(doc, dict) or "kind" not in doc:
+        raise ValueError(f"{args.file}: expected a mapping with 'kind' and 'config'")
+    client = _client(args)
+    job = client.submit(doc)
+    print(f"job {job['id']} submitted ({job['kind']})", flush=True)
+    rc = _follow(client, job["id"]) if args.follow or args.download else 0
+    if args.download:
+        for path in client.download(job["id"], args.download):
+            print(path)
+    return rc
+
+
+def cmd_follow(args) -> int:
+    return _follow(_client(args), args.job_id)
+
+
+def _follow(client, job_id: int) -> int:
+    for event, data in client.events(job_id):
+        if event == "metric":
+            print(f"step {data['step']:>8}  {data['name']} = {data['value']:.6g}", flush=True)
+        elif event == "state":
+            print(f"job {job_id}: {data['state']}", flush=True)
+    job = client.get(f"/api/jobs/{job_id}")
+    print(f"job {job_id}: {job['state']}" + (f"\n{job['error']}" if job["error"] else ""))
+    return 0 if job["state"] == "succeeded" else 1
+
+
+def cmd_download(args) -> int:
+    out = args.out or Path(f"job{args.job_id}")
+    for path in _client(args).download(args.job_id, out):
+        print(path)
+    return 0
+
+
+def cmd_cancel(args) -> int:
+    job = _client(args).post(f"/api/jobs/{args.job_id}/cancel")
+    print(json.dumps({k: job[k] for k in ("id", "state", "cancel_requested")}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
