@@ -62,7 +62,7 @@ class BehaviourCloning:
             "samples": float(len(self.obs) * cfg.epochs_per_iter),
             "bc_nll": float(np.mean(nll)),
             "bc_action_mse": mse,
-            "bc_std_mean": float(self.policy.log_std.exp().mean()),
+            "bc_std_mean": self.policy.log_std.detach().exp().mean().item(),
         }
 
     def networks(self) -> dict[str, nn.Module]:

@@ -1,0 +1,37 @@
+import numpy as np
+import torch
+
+from mimic.learn.bc import BehaviourCloning
+from mimic.learn.config import BCConfig, TrainConfig
+from mimic.learn.networks import GaussianPolicy
+
+
+def test_bc_recovers_a_linear_gaussian_expert(tmp_path):
+    rng = np.random.default_rng(0)
+    w = np.array([[0.5, -0.3, 0.2], [0.1, 0.4, -0.6]])
+    b = np.array([0.1, -0.2])
+    sigma = np.array([0.1, 0.3])
+    obs = rng.normal(size=(4000, 3)).astype(np.float32)
+    actions = (obs @ w.T + b + sigma * rng.normal(size=(4000, 2))).astype(np.float32)
+    np.savez(tmp_path / "expert.npz", obs=obs, actions=actions)
+    cfg = TrainConfig.model_validate({
+        "env": {"id": "InvertedPendulum-v5"},  # not stepped: only the dataset is used
+        "algo": {"name": "bc", "expert": {"source": "dataset", "path": str(tmp_path / "expert.npz")},
+                 "epochs_per_iter": 1, "lr": 3e-3, "batch_size": 200},
+    })
+    torch.manual_seed(0)
+    policy = GaussianPolicy(3, 2, [32], "tanh", init_std=1.0, learn_std=True)
+    bc = BehaviourCloning(policy, cfg.algo, cfg)
+    g = torch.Generator().manual_seed(0)
+    for _ in range(60):
+        stats = bc.update(None, g)
+    test = rng.normal(size=(500, 3)).astype(np.float32)
+    with torch.no_grad():
+        mean = policy.mean_action(torch.as_tensor(test)).numpy()
+    error = np.abs(mean - (test @ w.T + b))
+    assert error.mean() < 0.03  # a tanh MLP: close to linear over the data, not exactly
+    assert np.abs(mean.mean(0) - b).max() < 0.05
+    np.testing.assert_allclose(policy.log_std.exp().detach().numpy(), sigma, rtol=0.1)
+    # NLL at the optimum: Σ_j (½ log 2π + log σ_j + ½)
+    optimum = float(np.sum(0.5 * np.log(2 * np.pi) + np.log(sigma) + 0.5))
+    assert abs(stats["bc_nll"] - optimum) < 0.05
