@@ -1,0 +1,48 @@
+"""Gymnasium environments of the MuJoCo humanoid imitating clips. `import mimic.envs`
+registers them; make one with `gymnasium.make(ID, motion=NAME_OR_PATH, **options)`.
+
+- mimic/HumanoidImitate-v0      DeepMimic tracking reward (HumanoidImitateEnv)
+- mimic/HumanoidAMP-v0          AMP style reward from a discriminator (HumanoidAMPEnv)
+- mimic/HumanoidHeadingAMP-v0   AMP + target heading and speed (HumanoidHeadingAMPEnv)
+
+See README.md in this folder for the observation, action, physics, resets and info keys.
+"""
+
+from gymnasium.envs.registration import register, registry
+
+from mimic.envs.amp import HumanoidAMPEnv
+from mimic.envs.amp_features import (
+    amp_features_at_times,
+    amp_features_from_observations,
+    expert_amp_observations,
+)
+from mimic.envs.base import HumanoidEnv
+from mimic.envs.heading import HumanoidHeadingAMPEnv
+from mimic.envs.imitate import HumanoidImitateEnv
+
+IMITATE_ID = "mimic/HumanoidImitate-v0"
+AMP_ID = "mimic/HumanoidAMP-v0"
+HEADING_AMP_ID = "mimic/HumanoidHeadingAMP-v0"
+
+_ENTRY_POINTS = {
+    IMITATE_ID: "mimic.envs.imitate:HumanoidImitateEnv",
+    AMP_ID: "mimic.envs.amp:HumanoidAMPEnv",
+    HEADING_AMP_ID: "mimic.envs.heading:HumanoidHeadingAMPEnv",
+}
+for _id, _entry in _ENTRY_POINTS.items():
+    if _id not in registry:
+        # The env ends episodes itself (horizon -> truncated), so no TimeLimit wrapper.
+        register(id=_id, entry_point=_entry)
+
+__all__ = [
+    "AMP_ID",
+    "HEADING_AMP_ID",
+    "IMITATE_ID",
+    "HumanoidAMPEnv",
+    "HumanoidEnv",
+    "HumanoidHeadingAMPEnv",
+    "HumanoidImitateEnv",
+    "amp_features_at_times",
+    "amp_features_from_observations",
+    "expert_amp_observations",
+]

@@ -1,0 +1,92 @@
+"""The 28-D action of DeepMimic/AMP (spec §8.1) and its mapping to the PD targets of MuJoCo's
+position actuators.
+
+Per actuated joint in joint-id order: spherical joints take an exponential map (3), revolute
+joints an angle (1). The policy acts in a normalised space, physical = normalised·σ + μ:
+spherical σ = π, μ = 0, physical bounds ±2π (normalised ±2); revolute σ = 2·(high − low),
+μ = (low + high)/2, bounds μ ± 2·(high − low) (normalised ±1). Zero action = identity joint
+rotations, knees and elbows at mid-range.
+
+A spherical joint's exp-map v (norm clipped to 2π) is the rotation R = I + A·[v]× + B·[v]×²,
+A = sin θ/θ, B = (1 − cos θ)/θ², θ = |v|, decomposed into the three hinge angles of
+mimic.characters.euler (R = Rx(a)·Ry(b)·Rz(c)).
+"""
+
+import numpy as np
+from gymnasium import spaces
+
+from mimic.characters.skeleton import Skeleton
+
+TWO_PI = 2.0 * np.pi
+
+
+class ActionMap:
+    def __init__(self, skeleton: Skeleton):
+        offsets, scales, low, high = [], [], [], []
+        sph, rev = [], []
+        k = 0
+        for j in skeleton.joints:
+            if j.type == "spherical":
+                offsets += [0.0] * 3
+                scales += [np.pi] * 3
+                low += [-TWO_PI] * 3
+                high += [TWO_PI] * 3
+                sph.append(k)
+                k += 3
+            elif j.type == "revolute":
+                lo, hi = j.lim_low[0], j.lim_high[0]
+                mid, rng = 0.5 * (lo + hi), hi - lo
+                offsets.append(mid)
+                scales.append(2.0 * rng)
+                low.append(mid - 2.0 * rng)
+                high.append(mid + 2.0 * rng)
+                rev.append(k)
+                k += 1
+        self.mean = np.array(offsets)  # μ
+        self.std = np.array(scales)  # σ
+        self.physical_low = np.array(low)
+        self.physical_high = np.array(high)
+        self.size = k
+        # spherical joints: (S, 3) index of their three components; revolute: (R,)
+        self._sph = np.array(sph)[:, None] + np.arange(3)
+        self._rev = np.array(rev)
+        self.space = spaces.Box(
+            low=((self.physical_low - self.mean) / self.std).astype(np.float32),
+            high=((self.physical_high - self.mean) / self.std).astype(np.float32),
+            dtype=np.float32,
+        )
+
+    def to_physical(self, action: np.ndarray) -> np.ndarray:
+        a = np.clip(np.asarray(action, dtype=float), self.space.low, self.space.high)
+        return a * self.std + self.mean
+
+    def hinge_targets(self, action: np.ndarray) -> np.ndarray:
+        """Normalised action (28,) -> position-actuator targets (28,) in actuator order
+        (joint-id order, spherical x, y, z)."""
+        phys = self.to_physical(action)
+        targets = np.empty(self.size)
+        targets[self._sph] = expmap_to_xyz(phys[self._sph])
+        targets[self._rev] = phys[self._rev]
+        return targets
+
+
+def expmap_to_xyz(v: np.ndarray) -> np.ndarray:
+    """Exponential maps (..., 3) -> hinge angles (a, b, c) with R = Rx(a)·Ry(b)·Rz(c)."""
+    theta = np.linalg.norm(v, axis=-1, keepdims=True)
+    v = np.where(theta > TWO_PI, v * (TWO_PI / np.maximum(theta, 1e-12)), v)
+    theta = np.minimum(theta, TWO_PI)[..., 0]
+    small = theta < 1e-6
+    t = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0, np.sin(t) / t)
+    b = np.where(small, 0.5, (1.0 - np.cos(t)) / (t * t))
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    # R = I + a·K + b·K², K = [v]×; only the entries the decomposition needs.
+    r00 = 1.0 - b * (y * y + z * z)
+    r01 = -a * z + b * x * y
+    r02 = a * y + b * x * z
+    r12 = -a * x + b * y * z
+    r22 = 1.0 - b * (x * x + y * y)
+    return np.stack(
+        [np.arctan2(-r12, r22), np.arctan2(r02, np.hypot(r00, r01)), np.arctan2(-r01, r00)],
+        axis=-1,
+    )

@@ -1,0 +1,352 @@
+"""`HumanoidEnv`: the MuJoCo humanoid following a reference clip, shared by the imitate, AMP
+and heading envs (which add their reward, observation extras and rules).
+
+Physics: the character's own model (mimic.characters, implicitfast, position actuators with
+the controller's kp/kd and per-hinge torque bounds). One action is held for
+`substeps = 1/(control_hz·timestep)` calls of mj_step (default 8 × 1/240 s at 30 Hz); after
+each, the contact list (of the state that step started from) is checked for fall contacts.
+
+Reference: the clip at t0 + k/control_hz (reference.py), turned by the episode's origin
+heading and moved by a root offset: at reset by the lift that resolves ground penetration,
+and at every cycle wrap of a cyclic clip its x, z are re-synced to the simulated root (spec §6).
+"""
+
+import math
+import os
+from collections.abc import Iterable, Mapping
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import EzPickle
+
+from mimic.characters import load_character
+from mimic.characters.mjcf import TIMESTEP
+from mimic.envs import termination
+from mimic.envs.action import ActionMap
+from mimic.envs.amp_features import AmpLayout, amp_inputs_from_state, amp_transition_features
+from mimic.envs.character_state import CharacterState, MujocoStateReader
+from mimic.envs.observation import observation_size, policy_observation
+from mimic.envs.reference import ReferenceTrack
+from mimic.envs.rendering import EnvRenderer, HumanViewer
+from mimic.envs.reset_options import ResetOptions, perturb, start_time
+from mimic.eval import buffer_size, episode_metrics, pose_sample
+from mimic.motion import Motion, load_motion, motion_path
+from mimic.render import RenderSettings
+
+MotionArg = str | os.PathLike
+
+
+def _positive(name: str, value: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not value > 0:
+        raise ValueError(f"{name} must be a positive number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    return float(value)
+
+
+class HumanoidEnv(gym.Env, EzPickle):
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
+
+    phase_input = False  # observation starts with the clip phase
+    world_root = True  # root body rotation/velocities in the world frame (RecordWorldRootRot)
+    local_root_amp = False  # AMP root features in the heading frame (task scenes)
+    end_at_clip_end = False  # terminate when an acyclic clip's reference time reaches its end
+    default_reset: Mapping[str, Any] = {}
+
+    def __init__(
+        self,
+        motion: MotionArg = "walk",
+        horizon: float = 20.0,
+        control_hz: float = 30.0,
+        timestep: float = TIMESTEP,
+        reset_options: Mapping[str, Any] | None = None,
+        fall_bodies: Iterable[str | int] | None = None,
+        kinematic: bool = False,
+        episode_metrics: bool = True,
+        render_mode: str | None = None,
+        render_width: int = 480,
+        render_height: int = 480,
+        render_ghost: bool = False,
+    ):
+        EzPickle.__init__(
+            self,
+            motion=motion,
+            horizon=horizon,
+            control_hz=control_hz,
+            timestep=timestep,
+            reset_options=reset_options,
+            fall_bodies=fall_bodies,
+            kinematic=kinematic,
+            episode_metrics=episode_metrics,
+            render_mode=render_mode,
+            render_width=render_width,
+            render_height=render_height,
+            render_ghost=render_ghost,
+        )
+        self.motion: Motion = load_motion(motion_path(motion))
+        self.horizon = _positive("horizon", horizon)
+        self.control_hz = _positive("control_hz", control_hz)
+        self.timestep = _positive("timestep", timestep)
+        self.control_dt = 1.0 / self.control_hz
+        self.substeps = round(self.control_dt / self.timestep)
+        if self.substeps < 1 or abs(self.substeps * self.timestep - self.control_dt) > 1e-9:
+            raise ValueError(
+                f"the control period 1/{self.control_hz:g} s must be a whole number of physics "
+                f"steps of {self.timestep:g} s"
+            )
+        self.horizon_steps = max(1, round(self.horizon * self.control_hz))
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        self.render_mode = render_mode
+        self.kinematic = bool(kinematic)
+        self.episode_metrics = bool(episode_metrics)
+        self._default_reset = ResetOptions.from_mapping(
+            {**self.default_reset, **(reset_options or {})}
+        )
+
+        self.character = load_character(self.motion.skeleton.name, timestep=self.timestep)
+        sk = self.character.skeleton
+        if sk.pose_size != self.motion.poses.shape[1]:
+            raise ValueError(f"{self.motion.path}: clip does not fit character {sk.name}")
+        self.model = self.character.model
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self._ground = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ground")
+        termination.prepare_contacts(m, self._ground)
+        self._char_geoms = np.array([g for g in range(m.ngeom) if g != self._ground])
+        names = fall_bodies
+        if names is None:
+            names = termination.default_fall_bodies(sk, self.motion.name)
+        self.fall_bodies = termination.resolve_fall_bodies(sk, names)
+        body_ids = np.asarray(self.character.body_ids)
+        self._fall = termination.FallContacts(m, self._ground, body_ids[list(self.fall_bodies)])
+        self._actuator_qpos = m.jnt_qposadr[m.actuator_trnid[:, 0]]
+
+        self._reader = MujocoStateReader(self.character)
+        self._actions = ActionMap(sk)
+        self._amp_layout = AmpLayout(sk)
+        self.action_space = self._actions.space
+        n_obs = observation_size(self.phase_input) + self.goal_size
+        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float32)
+        self._dtw_size = buffer_size(self.horizon, self.control_hz)
+
+        self._settings = RenderSettings(width=render_width, height=render_height)
+        self.render_ghost = bool(render_ghost)
+        self._renderer: EnvRenderer | None = None
+        self._viewer: HumanViewer | None = None
+        self._ref: ReferenceTrack | None = None
+
+    # -- hooks for the concrete envs ---------------------------------------------------------
+
+    goal_size = 0
+
+    def _reset_task(self) -> None:
+        """Draw the episode's goal (after the character is placed)."""
+
+    def _goal(self) -> np.ndarray:
+        return np.zeros(0)
+
+    def _task_step(self, prev: CharacterState, state: CharacterState, fallen: bool) -> dict:
+        """Advance the goal; returns reward terms of the task."""
+        return {}
+
+    def _reward(
+        self,
+        state: CharacterState,
+        ref: CharacterState,
+        fallen: bool,
+        amp_obs: np.ndarray,
+        task: dict,
+    ) -> tuple[float, dict[str, float]]:
+        raise NotImplementedError
+
+    # -- episode -----------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: Mapping[str, Any] | None = None):
+        super().reset(seed=seed)
+        opts = self._default_reset.merged(options)
+        rng = self.np_random
+        t0 = start_time(opts, self.motion.frame_times, rng)
+        heading = float(rng.uniform(-np.pi, np.pi)) if opts.random_heading else 0.0
+        self._ref = ReferenceTrack(self.motion, self.control_dt, t0, heading)
+        ref_pose, ref_vel = self._ref.pose_velocity(0)
+        pose, vel = perturb(opts, self.character.skeleton, ref_pose, ref_vel, rng)
+
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = self.character.pose_to_qpos(pose)
+        d.qvel[:] = self.character.velocity_to_qvel(pose, vel)
+        d.ctrl[:] = d.qpos[self._actuator_qpos]  # hold the start pose until the first action
+        mujoco.mj_kinematics(m, d)
+        low = termination.lowest_point(m, d, self._char_geoms)
+        if low < 0.0:
+            d.qpos[2] += termination.LIFT_CLEARANCE - low  # MuJoCo z is up
+        mujoco.mj_forward(m, d)
+        self._state = self._reader.read(d)
+        # A lifted character takes the reference root with it (DeepMimic's SyncKinCharRoot).
+        self._offset = self._state.root_pos - ref_pose[:3] if low < 0.0 else np.zeros(3)
+
+        self._k = 0
+        self._cycle = self._ref.cycle(0)
+        self._prev_amp = amp_inputs_from_state(
+            self._ref.state(-1).translated(self._offset), self._amp_layout
+        )
+        ref = self._ref.state(0).translated(self._offset)
+        self._sim_samples = [pose_sample(self._state.joint_pos)]
+        self._ref_samples = [pose_sample(ref.joint_pos)]
+        self._reset_task()
+        amp_obs = self._amp_obs(self._state)
+        info = self._base_info(True, False, amp_obs)
+        return self._observation(self._state), info
+
+    def step(self, action):
+        if self._ref is None:
+            raise RuntimeError("call reset() before step()")
+        action = np.asarray(action, dtype=float)
+        if action.shape != self.action_space.shape:
+            raise ValueError(
+                f"action must have shape {self.action_space.shape}, got {action.shape}"
+            )
+        if not np.all(np.isfinite(action)):
+            raise ValueError("action contains NaN or infinite values")
+        m, d = self.model, self.data
+        prev = self._state
+        self._k += 1
+        fallen = False
+        if self.kinematic:
+            pose, vel = self._ref.pose_velocity(self._k)
+            pose = pose.copy()
+            pose[:3] += self._offset
+            d.qpos[:] = self.character.pose_to_qpos(pose)
+            d.qvel[:] = self.character.velocity_to_qvel(pose, vel)
+            mujoco.mj_forward(m, d)
+            fallen = self._fall.touching(d)
+        else:
+            d.ctrl[:] = self._actions.hinge_targets(action)
+            for _ in range(self.substeps):
+                mujoco.mj_step(m, d)
+                fallen = fallen or self._fall.touching(d)
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_comPos(m, d)
+            mujoco.mj_comVel(m, d)
+        state = self._reader.read(d)
+        self._state = state
+        valid = self._is_valid(state)
+
+        cycle = self._ref.cycle(self._k)
+        if cycle != self._cycle:  # re-sync the reference root's x, z to the character's
+            self._cycle = cycle
+            base = self._ref.state(self._k).root_pos
+            self._offset[[0, 2]] = state.root_pos[[0, 2]] - base[[0, 2]]
+        ref = self._ref.state(self._k).translated(self._offset)
+
+        task = self._task_step(prev, state, fallen)
+        amp_obs = self._amp_obs(state)
+        reward, terms = self._reward(state, ref, fallen, amp_obs, task)
+        time = self._ref.time(self._k)
+        clip_end = (
+            self.end_at_clip_end
+            and not self.motion.is_cyclic
+            and time >= self.motion.duration - 1e-9
+        )
+        terminated = bool(fallen or not valid or clip_end)
+        truncated = bool(self._k >= self.horizon_steps and not terminated)
+
+        self._sim_samples.append(pose_sample(state.joint_pos))
+        self._ref_samples.append(pose_sample(ref.joint_pos))
+        info = self._base_info(valid, fallen, amp_obs)
+        info.update(terms)
+        if (terminated or truncated) and self.episode_metrics:
+            info.update(
+                episode_metrics(
+                    np.array(self._sim_samples), np.array(self._ref_samples), self._dtw_size
+                )
+            )
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(state), float(reward), terminated, truncated, info
+
+    # -- pieces ------------------------------------------------------------------------------
+
+    def _is_valid(self, state: CharacterState) -> bool:
+        if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            return False  # MuJoCo reset the state after a diverging step
+        peak = max(np.abs(state.body_vel).max(), np.abs(state.body_angvel).max())
+        return bool(np.isfinite(peak) and peak <= termination.VELOCITY_LIMIT)
+
+    def _amp_obs(self, state: CharacterState) -> np.ndarray:
+        cur = amp_inputs_from_state(state, self._amp_layout)
+        out = amp_transition_features(cur, self._prev_amp, self._amp_layout, self.local_root_amp)
+        self._prev_amp = cur
+        return out.astype(np.float32)
+
+    def _observation(self, state: CharacterState) -> np.ndarray:
+        phase = self.phase if self.phase_input else None
+        obs = policy_observation(state, phase, self.world_root)
+        if self.goal_size:
+            obs = np.concatenate([obs, self._goal()])
+        return obs.astype(np.float32)
+
+    @property
+    def time(self) -> float:
+        """Reference time (s) of the current step."""
+        return self._ref.time(self._k)
+
+    @property
+    def phase(self) -> float:
+        return float(self.motion.phase(self.time))
+
+    def _base_info(self, valid: bool, fallen: bool, amp_obs: np.ndarray) -> dict[str, Any]:
+        return {
+            "time": self.time,
+            "phase": self.phase,
+            "valid": bool(valid),
+            "fallen": bool(fallen),
+            "amp_obs": amp_obs,
+        }
+
+    def reference_state(self) -> CharacterState:
+        """The reference character at the current step."""
+        return self._ref.state(self._k).translated(self._offset)
+
+    def reference_qpos(self) -> np.ndarray:
+        pose, _ = self._ref.pose_velocity(self._k)
+        pose = pose.copy()
+        pose[:3] += self._offset
+        return self.character.pose_to_qpos(pose)
+
+    # -- rendering ---------------------------------------------------------------------------
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode=... to make")
+            return None
+        if self._ref is None:
+            raise RuntimeError("call reset() before render()")
+        if self.render_mode == "human":
+            if self._viewer is None:
+                if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+                    raise RuntimeError('render_mode="human" needs a display (DISPLAY is not set)')
+                self._viewer = HumanViewer(self.model, self.data)
+            self._viewer.sync()
+            return None
+        if self._renderer is None:
+            self._renderer = EnvRenderer(
+                self.model, self._settings, int(self.character.body_ids[0])
+            )
+        ghost = self.reference_qpos() if self.render_ghost else None
+        return self._renderer.render(self.data, ghost)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None

@@ -1,0 +1,38 @@
+"""`mimic/HumanoidImitate-v0`: DeepMimic motion tracking (spec §5-§7, scene `imitate`).
+
+Observation 227 = phase + the 226 state features (world-frame root); reward = the 5-term
+imitation reward, 0 once a fall body touches the ground; an acyclic clip ends the episode
+(terminated) when its reference time reaches the end.
+"""
+
+from collections.abc import Mapping
+
+import numpy as np
+from gymnasium.utils import EzPickle
+
+from mimic.envs.base import HumanoidEnv
+from mimic.envs.character_state import CharacterState, parent_indices
+from mimic.envs.reward import check_weights, imitation_errors, imitation_reward
+
+
+class HumanoidImitateEnv(HumanoidEnv):
+    phase_input = True
+    world_root = True
+    end_at_clip_end = True
+
+    def __init__(self, motion="walk", reward_weights: Mapping[str, float] | None = None, **kwargs):
+        super().__init__(motion=motion, **kwargs)
+        EzPickle.__init__(self, motion=motion, reward_weights=reward_weights, **kwargs)
+        self.reward_weights = check_weights(reward_weights)
+        sk = self.character.skeleton
+        self._joint_weights = sk.joint_weights()
+        self._parents = parent_indices(sk)
+        self._end_effectors = np.array(sk.end_effectors)
+
+    def _reward(self, state, ref: CharacterState, fallen, amp_obs, task):
+        errors = imitation_errors(
+            state, ref, self._joint_weights, self._parents, self._end_effectors
+        )
+        total, terms = imitation_reward(errors, self.reward_weights)
+        info = {f"reward_{k}": v for k, v in terms.items()}
+        return (0.0 if fallen else total), info

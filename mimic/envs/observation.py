@@ -1,0 +1,65 @@
+"""The policy observation of DeepMimic/AMP (spec §7.1), as a pure function of the state.
+
+Layout: [phase (1), only with phase input] + [root height (1)]
++ J × [pos (3), normal (3), tangent (3)] + J × [vel (3), angvel (3)], J = 15 bodies in joint
+order. pos = H·(body centre − root joint origin); normal = R·ŷ, tangent = R·x̂ of H·R_body;
+vel and angvel H-rotated. With `world_root` (DeepMimic's RecordWorldRootRot) the root body's
+rotation and velocities stay in the world frame. Ground is the plane y = 0.
+"""
+
+import numpy as np
+
+from mimic.envs.character_state import CharacterState, heading, heading_rotate
+
+NUM_BODIES = 15
+POSE_SIZE = 1 + 9 * NUM_BODIES  # 136
+SIZE = POSE_SIZE + 6 * NUM_BODIES  # 226
+
+
+def observation_size(phase: bool) -> int:
+    return SIZE + int(phase)
+
+
+def policy_observation(
+    state: CharacterState, phase: float | None = None, world_root: bool = True
+) -> np.ndarray:
+    """(226,) or (227,) with phase first; float64."""
+    h = heading(state.root_rot)
+    rot = state.body_rot  # (J, 3, 3); column k = local axis k in the world
+    # One heading rotation over everything that is H-rotated: positions, the two axes of
+    # every body, linear and angular velocities.
+    stack = np.concatenate(
+        [
+            state.body_pos - state.root_pos,
+            rot[:, :, 1],
+            rot[:, :, 0],
+            state.body_vel,
+            state.body_angvel,
+        ]
+    )
+    local = heading_rotate(stack, h).reshape(5, NUM_BODIES, 3)
+    if world_root:
+        local[1, 0], local[2, 0] = rot[0, :, 1], rot[0, :, 0]
+        local[3, 0], local[4, 0] = state.body_vel[0], state.body_angvel[0]
+    pose = np.concatenate([local[0], local[1], local[2]], axis=-1).ravel()
+    vel = np.concatenate([local[3], local[4]], axis=-1).ravel()
+    parts = [[state.root_pos[1]], pose, vel]
+    if phase is not None:
+        parts.insert(0, [phase])
+    return np.concatenate(parts)
+
+
+def unpack_observation(obs: np.ndarray, phase: bool) -> dict[str, np.ndarray]:
+    """Named views of observations (..., 226/227): root_height (...), pos, normal, tangent,
+    vel, angvel (..., J, 3)."""
+    o = np.asarray(obs, dtype=float)[..., int(phase) :]
+    pose = o[..., 1:POSE_SIZE].reshape(o.shape[:-1] + (NUM_BODIES, 9))
+    vel = o[..., POSE_SIZE:SIZE].reshape(o.shape[:-1] + (NUM_BODIES, 6))
+    return {
+        "root_height": o[..., 0],
+        "pos": pose[..., 0:3],
+        "normal": pose[..., 3:6],
+        "tangent": pose[..., 6:9],
+        "vel": vel[..., 0:3],
+        "angvel": vel[..., 3:6],
+    }
