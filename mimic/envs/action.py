@@ -2,10 +2,12 @@
 position actuators.
 
 Per actuated joint in joint-id order: spherical joints take an exponential map (3), revolute
-joints an angle (1). The policy acts in a normalised space, physical = normalised·σ + μ:
-spherical σ = π, μ = 0, physical bounds ±2π (normalised ±2); revolute σ = 2·(high − low),
-μ = (low + high)/2, bounds μ ± 2·(high − low) (normalised ±1). Zero action = identity joint
-rotations, knees and elbows at mid-range.
+joints an angle (1). Physical bounds are the spec's: spherical components ±2π, revolute
+μ ± 2·(high − low) around μ = (low + high)/2. The action space is the symmetric Box [−1, 1]
+over those bounds, physical = μ + a·half_range (half_range 2π, or 2·(high − low)); zero action
+= identity joint rotations, knees and elbows at mid-range. The spec's own normalised units
+(physical = a_spec·σ + μ, σ = π or 2·(high − low)) are a_spec = a·`spec_units`, i.e. 2 for
+exp-map components and 1 for angles; its exploration std 0.05 is 0.05/`spec_units` here.
 
 A spherical joint's exp-map v (norm clipped to 2π) is the rotation R = I + A·[v]× + B·[v]×²,
 A = sin θ/θ, B = (1 − cos θ)/θ², θ = |v|, decomposed into the three hinge angles of
@@ -43,22 +45,20 @@ class ActionMap:
                 rev.append(k)
                 k += 1
         self.mean = np.array(offsets)  # μ
-        self.std = np.array(scales)  # σ
+        self.std = np.array(scales)  # σ of the spec's normalisation
         self.physical_low = np.array(low)
         self.physical_high = np.array(high)
+        self.half_range = 0.5 * (self.physical_high - self.physical_low)
+        self.spec_units = self.half_range / self.std
         self.size = k
         # spherical joints: (S, 3) index of their three components; revolute: (R,)
         self._sph = np.array(sph)[:, None] + np.arange(3)
         self._rev = np.array(rev)
-        self.space = spaces.Box(
-            low=((self.physical_low - self.mean) / self.std).astype(np.float32),
-            high=((self.physical_high - self.mean) / self.std).astype(np.float32),
-            dtype=np.float32,
-        )
+        self.space = spaces.Box(low=-1.0, high=1.0, shape=(k,), dtype=np.float32)
 
     def to_physical(self, action: np.ndarray) -> np.ndarray:
-        a = np.clip(np.asarray(action, dtype=float), self.space.low, self.space.high)
-        return a * self.std + self.mean
+        """Box action (clipped to [−1, 1]) -> exp-map components and angles (rad)."""
+        return self.mean + np.clip(np.asarray(action, dtype=float), -1.0, 1.0) * self.half_range
 
     def hinge_targets(self, action: np.ndarray) -> np.ndarray:
         """Normalised action (28,) -> position-actuator targets (28,) in actuator order

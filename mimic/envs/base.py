@@ -28,7 +28,7 @@ from mimic.envs import termination
 from mimic.envs.action import ActionMap
 from mimic.envs.amp_features import AmpLayout, amp_inputs_from_state, amp_transition_features
 from mimic.envs.character_state import CharacterState, MujocoStateReader
-from mimic.envs.observation import observation_size, policy_observation
+from mimic.envs.observation import observation_bounds, policy_observation
 from mimic.envs.reference import ReferenceTrack
 from mimic.envs.rendering import EnvRenderer, HumanViewer
 from mimic.envs.reset_options import ResetOptions, perturb, start_time
@@ -47,8 +47,16 @@ def _positive(name: str, value: float) -> float:
     return float(value)
 
 
+def _has_display() -> bool:
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
 class HumanoidEnv(gym.Env, EzPickle):
-    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 30}
+    # "human" (MuJoCo's viewer window) is offered only where there is a display to open it on.
+    metadata = {
+        "render_modes": ["rgb_array"] + (["human"] if _has_display() else []),
+        "render_fps": 30,
+    }
 
     phase_input = False  # observation starts with the clip phase
     world_root = True  # root body rotation/velocities in the world frame (RecordWorldRootRot)
@@ -99,9 +107,10 @@ class HumanoidEnv(gym.Env, EzPickle):
             )
         self.horizon_steps = max(1, round(self.horizon * self.control_hz))
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            why = " (human needs a display: DISPLAY is not set)" if render_mode == "human" else ""
             raise ValueError(
                 f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
+                f"got {render_mode!r}{why}"
             )
         self.render_mode = render_mode
         self.kinematic = bool(kinematic)
@@ -132,8 +141,13 @@ class HumanoidEnv(gym.Env, EzPickle):
         self._actions = ActionMap(sk)
         self._amp_layout = AmpLayout(sk)
         self.action_space = self._actions.space
-        n_obs = observation_size(self.phase_input) + self.goal_size
-        self.observation_space = spaces.Box(-np.inf, np.inf, shape=(n_obs,), dtype=np.float32)
+        low, high = observation_bounds(self.phase_input)
+        goal_low, goal_high = self.goal_bounds
+        self.observation_space = spaces.Box(
+            low=np.r_[low, goal_low].astype(np.float32),
+            high=np.r_[high, goal_high].astype(np.float32),
+            dtype=np.float32,
+        )
         self._dtw_size = buffer_size(self.horizon, self.control_hz)
 
         self._settings = RenderSettings(width=render_width, height=render_height)
@@ -145,6 +159,7 @@ class HumanoidEnv(gym.Env, EzPickle):
     # -- hooks for the concrete envs ---------------------------------------------------------
 
     goal_size = 0
+    goal_bounds: tuple[tuple[float, ...], tuple[float, ...]] = ((), ())
 
     def _reset_task(self) -> None:
         """Draw the episode's goal (after the character is placed)."""
@@ -291,7 +306,8 @@ class HumanoidEnv(gym.Env, EzPickle):
         obs = policy_observation(state, phase, self.world_root)
         if self.goal_size:
             obs = np.concatenate([obs, self._goal()])
-        return obs.astype(np.float32)
+        space = self.observation_space
+        return np.clip(obs.astype(np.float32), space.low, space.high)
 
     @property
     def time(self) -> float:
@@ -331,8 +347,6 @@ class HumanoidEnv(gym.Env, EzPickle):
             raise RuntimeError("call reset() before render()")
         if self.render_mode == "human":
             if self._viewer is None:
-                if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-                    raise RuntimeError('render_mode="human" needs a display (DISPLAY is not set)')
                 self._viewer = HumanViewer(self.model, self.data)
             self._viewer.sync()
             return None

@@ -29,6 +29,7 @@ class HumanoidHeadingAMPEnv(HumanoidAMPEnv):
     local_root_amp = True
     default_reset = {"random_heading": True}
     goal_size = 3
+    goal_bounds = ((-1.0, -1.0, 0.0), (1.0, 1.0, SPEED_RANGE[1]))
 
     def __init__(self, motion="run", style_weight: float = 0.5, task_weight: float = 0.5, **kwargs):
         kwargs.setdefault("episode_metrics", False)  # DeepMimic has no DTW test in task scenes

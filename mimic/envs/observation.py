@@ -15,9 +15,30 @@ NUM_BODIES = 15
 POSE_SIZE = 1 + 9 * NUM_BODIES  # 136
 SIZE = POSE_SIZE + 6 * NUM_BODIES  # 226
 
+# Box bounds by meaning; observations are clipped into them. A body centre is < 1.1 m from the
+# root joint of the rigid tree; valid episodes keep every velocity component <= 100 (times √3
+# after a rotation); the root can fall through the ground by at most its penetration.
+POSITION_BOUND = 2.0
+HEIGHT_BOUNDS = (-1.0, 1000.0)
+VELOCITY_BOUND = 1000.0
+
 
 def observation_size(phase: bool) -> int:
     return SIZE + int(phase)
+
+
+def observation_bounds(phase: bool) -> tuple[np.ndarray, np.ndarray]:
+    per_body_pose = np.r_[np.full(3, POSITION_BOUND), np.ones(6)]
+    high = np.r_[
+        HEIGHT_BOUNDS[1],
+        np.tile(per_body_pose, NUM_BODIES),
+        np.full(6 * NUM_BODIES, VELOCITY_BOUND),
+    ]
+    low = -high
+    low[0] = HEIGHT_BOUNDS[0]
+    if phase:
+        low, high = np.r_[0.0, low], np.r_[1.0, high]
+    return low, high
 
 
 def policy_observation(

@@ -25,14 +25,22 @@ def test_spaces_and_one_step(env_id, obs_size):
     env.close()
 
 
-def test_action_space_is_the_spec_normalisation():
+def test_action_box_spans_the_spec_bounds():
     env = gym.make(IMITATE_ID, motion="walk")
-    low, high = env.action_space.low, env.action_space.high
-    # spherical components ±2π/π = ±2, revolute (mid ± 2·range)/(2·range) = ±1
-    revolute = [9, 16, 20, 27]
-    assert np.allclose(high[revolute], 1.0) and np.allclose(low[revolute], -1.0)
-    others = np.setdiff1d(np.arange(28), revolute)
-    assert np.allclose(high[others], 2.0) and np.allclose(low[others], -2.0)
+    assert np.all(env.action_space.low == -1.0) and np.all(env.action_space.high == 1.0)
+    amap = env.unwrapped._actions
+    revolute = [9, 16, 20, 27]  # knees and elbows
+    spherical = np.setdiff1d(np.arange(28), revolute)
+    # spherical: ±2π; knee [-3.14, 0] -> -1.57 ± 6.28, elbow [0, 3.14] -> 1.57 ± 6.28
+    assert np.allclose(amap.to_physical(np.ones(28))[spherical], 2 * np.pi)
+    assert np.allclose(amap.to_physical(-np.ones(28))[spherical], -2 * np.pi)
+    assert np.allclose(amap.to_physical(np.zeros(28))[revolute], [-1.57, 1.57, -1.57, 1.57])
+    assert np.allclose(amap.to_physical(np.ones(28))[revolute], [4.71, 7.85, 4.71, 7.85])
+    # the spec's σ: π for exp-map components, 2·range for angles
+    assert np.allclose(amap.std[spherical], np.pi) and np.allclose(amap.std[revolute], 6.28)
+    assert np.allclose(amap.spec_units[spherical], 2.0) and np.allclose(
+        amap.spec_units[revolute], 1.0
+    )
 
 
 def test_kinematic_replay_scores_one():
