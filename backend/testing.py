@@ -1,0 +1,131 @@
+"""Helpers for the service's tests and benchmarks: throwaway PostgreSQL databases, worker
+and server subprocesses, and polling. Real parts only: nothing here fakes a database,
+broker or simulator."""
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import psycopg
+
+PG_URL = os.environ.get("MIMICLAB_TEST_PG", "postgresql+psycopg://postgres@127.0.0.1:5432/test")
+REDIS_URL = os.environ.get("MIMICLAB_TEST_REDIS", "redis://127.0.0.1:6379")
+
+
+@contextmanager
+def pg_database() -> Iterator[str]:
+    """A fresh database next to `test` on the PostgreSQL server, dropped afterwards."""
+    name = f"mimiclab_{os.getpid()}_{uuid.uuid4().hex[:8]}"
+    admin = PG_URL.replace("postgresql+psycopg://", "postgresql://")
+    with psycopg.connect(admin, autocommit=True) as conn:
+        conn.execute(f'CREATE DATABASE "{name}"')
+    try:
+        yield PG_URL.rsplit("/", 1)[0] + f"/{name}"
+    finally:
+        with psycopg.connect(admin, autocommit=True) as conn:
+            conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
+
+
+def wait_for(cond: Callable[[], Any], timeout: float, what: str, every: float = 0.05) -> Any:
+    """Poll cond() until it returns something truthy; fail with `what` after timeout."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = cond()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(every)
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def service_env(home: Path, database_url: str | None, broker_url: str | None, **knobs) -> dict:
+    """Environment of a worker or server: fast polling so tests and benchmarks are quick."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("MIMICLAB_")}
+    env.pop("DATABASE_URL", None)
+    env.pop("BROKER_URL", None)
+    env["MIMICLAB_HOME"] = str(home)
+    if database_url:
+        env["DATABASE_URL"] = database_url
+    if broker_url:
+        env["BROKER_URL"] = broker_url
+    defaults = {
+        "poll_interval_s": 0.1,
+        "heartbeat_stale_s": 6,
+        "reconcile_interval_s": 0.5,
+        "requeue_grace_s": 1,
+        "cancel_grace_s": 15,
+    }
+    for key, value in {**defaults, **knobs}.items():
+        env[f"MIMICLAB_{key.upper()}"] = str(value)
+    return env
+
+
+class Proc:
+    """A child process in its own session, stopped (with its group) by stop()/kill()."""
+
+    def __init__(self, args: list[str], env: dict, log: Path):
+        self.log = log
+        self._log_file = log.open("ab")
+        self.popen = subprocess.Popen(
+            args, env=env, stdout=self._log_file, stderr=subprocess.STDOUT, start_new_session=True
+        )
+
+    @property
+    def pid(self) -> int:
+        return self.popen.pid
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def stop(self, timeout: float = 30) -> None:
+        if self.alive():
+            self.popen.send_signal(signal.SIGTERM)
+            try:
+                self.popen.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.kill()
+        self._log_file.close()
+
+    def kill(self) -> None:
+        """SIGKILL to the whole group: the process and every child it forked."""
+        try:
+            os.killpg(self.popen.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        self.popen.wait()
+
+    def tail(self, n: int = 40) -> str:
+        return "\n".join(self.log.read_text(errors="replace").splitlines()[-n:])
+
+
+def start_worker(env: dict, log: Path) -> Proc:
+    return Proc([sys.executable, "-m", "worker"], env, log)
+
+
+def processes_mentioning(text: str) -> list[int]:
+    """Pids whose command line contains text (to prove a run left nothing behind)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmd = (entry / "cmdline").read_bytes().replace(b"\0", b" ")
+        except OSError:
+            continue
+        if text.encode() in cmd:
+            found.append(int(entry.name))
+    return found
