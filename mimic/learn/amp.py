@@ -43,20 +43,27 @@ def style_reward(logits: torch.Tensor, scale: float) -> torch.Tensor:
 
 
 class ExpertSampler:
-    """Expert AMP features from the env's clip: env.unwrapped.sample_expert_amp_obs(n, rng)."""
+    """Expert AMP features from the env's clip, t ~ U[0, T] (mimic.envs.expert_amp_observations
+    with the env's motion, control period and root-frame setting)."""
 
     def __init__(self, env_id: str, kwargs: dict, seed: int):
-        self.env = make_env(env_id, kwargs)
-        self.sample_fn = getattr(self.env.unwrapped, "sample_expert_amp_obs", None)
-        if self.sample_fn is None:
+        env = make_env(env_id, kwargs)
+        u = env.unwrapped
+        if not all(hasattr(u, a) for a in ("motion", "control_dt", "local_root_amp")):
+            env.close()
             raise ValueError(
-                f"env {env_id!r} has no expert AMP samples (sample_expert_amp_obs); "
-                "AMP needs one of MimicLab's AMP/imitate envs"
+                f"env {env_id!r} has no clip to draw expert AMP features from; AMP needs "
+                "one of MimicLab's humanoid envs (mimic/HumanoidAMP-v0, ...)"
             )
+        self.motion, self.control_dt, self.local_root = u.motion, u.control_dt, u.local_root_amp
+        env.close()
         self.rng = np.random.default_rng([seed, 0xA3])
 
     def __call__(self, n: int) -> np.ndarray:
-        return np.asarray(self.sample_fn(n, self.rng), dtype=np.float32)
+        from mimic.envs import expert_amp_observations
+
+        x = expert_amp_observations(self.motion, n, self.rng, self.control_dt, self.local_root)
+        return np.asarray(x, dtype=np.float32)
 
 
 class AMP:

@@ -218,6 +218,9 @@ class TrainConfig(_Strict):
     iterations: int = Field(100, ge=1)
     seed: int = Field(0, ge=0)
     checkpoint_every: int = Field(10, ge=1, description="iterations between checkpoints")
+    keep_checkpoints: int | None = Field(
+        None, ge=1, description="delete all but the newest N checkpoint files (None: keep all)"
+    )
     eval_every: int = Field(0, ge=0, description="iterations between evaluations (0: at end)")
     eval_episodes: int = Field(8, ge=0)
     max_wall_time_s: float | None = Field(

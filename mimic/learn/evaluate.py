@@ -17,9 +17,7 @@ import torch
 from mimic.jobs.rundir import RunDir
 from mimic.learn.envs import ActionMap, make_env
 from mimic.learn.networks import GaussianPolicy
-
-# episode-level info keys an env may report at episode end, copied into the record
-EPISODE_METRICS = ("dtw_cost", "pose_error")
+from mimic.learn.rollout import EPISODE_METRICS
 
 
 def _summary(values: list[float]) -> dict[str, float]:

@@ -1,9 +1,12 @@
 """Vectorised rollouts: env slots stepped in this process or spread over worker processes.
 
 Every env slot has its own numpy generator for exploration noise, seeded from
-(seed, slot), and its own env seeded the same way on its first reset; envs persist across
-iterations (episodes carry over) and their exact state is part of a checkpoint
-(mimic/learn/snapshot.py), so a resumed run steps the same episodes as one never stopped.
+(seed, slot), and its own env seeded the same way on its first reset. Where an env's exact
+state can be saved (mimic/learn/snapshot.py) envs persist across iterations, episodes
+carry over, and the state is part of a checkpoint. Where it cannot (MimicLab's humanoid
+envs), every iteration starts fresh episodes seeded from (seed, slot, iteration), as
+DeepMimic's workers do; use finish_episodes so that episodes are not cut short. Either way
+a resumed run steps the same episodes as one never stopped.
 
 A worker process holds a group of slots and a copy of the policy, and runs one whole
 iteration per request (DeepMimic's MPI workers do the same); only the policy's weights go
@@ -20,7 +23,10 @@ import torch
 
 from mimic.learn.envs import ActionMap, make_env, space_dims
 from mimic.learn.networks import GaussianPolicy
-from mimic.learn.snapshot import get_env_state, set_env_state
+from mimic.learn.snapshot import SnapshotUnsupported, get_env_state, set_env_state
+
+# episode-level info keys an env reports at episode end (MimicLab's imitation envs, spec §12)
+EPISODE_METRICS = ("dtw_cost", "pose_error")
 
 
 @dataclass(frozen=True)
@@ -55,6 +61,7 @@ class Segment:
     reward_terms: dict[str, list[float]] = field(default_factory=dict)
     episode_returns: list[float] = field(default_factory=list)
     episode_lengths: list[int] = field(default_factory=list)
+    episode_metrics: dict[str, list[float]] = field(default_factory=dict)
 
 
 @dataclass
@@ -72,6 +79,7 @@ class Batch:
     reward_terms: dict[str, float]
     episode_returns: list[float]
     episode_lengths: list[int]
+    episode_metrics: dict[str, float]
 
     def __len__(self) -> int:
         return len(self.rewards)
@@ -82,11 +90,12 @@ class Batch:
             return np.asarray([x for s in segments for x in getter(s)], dtype=dtype)
 
         extra_keys = segments[0].extras.keys()
-        term_keys = sorted({k for s in segments for k in s.reward_terms})
-        terms = {}
-        for k in term_keys:
-            values = [v for s in segments for v in s.reward_terms.get(k, [])]
-            terms[k] = float(np.mean(values)) if values else float("nan")
+
+        def means(getter) -> dict[str, float]:
+            keys = sorted({k for s in segments for k in getter(s)})
+            values = {k: [v for s in segments for v in getter(s).get(k, [])] for k in keys}
+            return {k: float(np.mean(v)) for k, v in values.items() if v}
+
         return cls(
             obs=cat(lambda s: s.obs, np.float32),
             actions=cat(lambda s: s.actions, np.float32),
@@ -96,9 +105,10 @@ class Batch:
             terminated=cat(lambda s: s.terminated, bool),
             episode_end=cat(lambda s: s.episode_end, bool),
             extras={k: cat(lambda s, k=k: s.extras[k], np.float32) for k in extra_keys},
-            reward_terms=terms,
+            reward_terms=means(lambda s: s.reward_terms),
             episode_returns=[r for s in segments for r in s.episode_returns],
             episode_lengths=[n for s in segments for n in s.episode_lengths],
+            episode_metrics=means(lambda s: s.episode_metrics),
         )
 
 
@@ -106,16 +116,29 @@ class _Slot:
     def __init__(self, env_id: str, kwargs: dict, scaling: str, seed: int, index: int):
         self.env = make_env(env_id, kwargs)
         self.action_map = ActionMap.for_space(self.env.action_space, scaling)
+        self.seed, self.index = seed, index
         self.rng = np.random.default_rng([seed, index])
-        env_seed = int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
-        self.obs, _ = self.env.reset(seed=env_seed)
-        self.obs = np.asarray(self.obs, dtype=np.float32)
+        self.reset([seed, index])
+        try:
+            get_env_state(self.env)
+            self.persistent = True
+        except SnapshotUnsupported:
+            self.persistent = False
+
+    def reset(self, entropy: list[int]) -> None:
+        env_seed = int(np.random.SeedSequence(entropy).generate_state(1)[0])
+        obs, _ = self.env.reset(seed=env_seed)
+        self.obs = np.asarray(obs, dtype=np.float32)
         self.ep_return = 0.0
         self.ep_length = 0
 
+    def begin_iteration(self, iteration: int) -> None:
+        if not self.persistent:
+            self.reset([self.seed, self.index, iteration])
+
     def state(self) -> dict[str, Any]:
         return {
-            "env": get_env_state(self.env),
+            "env": get_env_state(self.env) if self.persistent else {},
             "rng": json.dumps(self.rng.bit_generator.state),
             "obs": self.obs,
             "ep_return": self.ep_return,
@@ -123,7 +146,8 @@ class _Slot:
         }
 
     def restore(self, state: dict[str, Any]) -> None:
-        set_env_state(self.env, state["env"])
+        if self.persistent:
+            set_env_state(self.env, state["env"])
         self.rng.bit_generator.state = json.loads(state["rng"])
         self.obs = np.asarray(state["obs"], dtype=np.float32)
         self.ep_return = float(state["ep_return"])
@@ -149,11 +173,14 @@ class EnvGroup:
     def collect(
         self,
         policy: GaussianPolicy,
+        iteration: int,
         steps_per_slot: int,
         rate: float,
         finish_episodes: bool,
         extra_cap: int,
     ) -> list[Segment]:
+        for slot in self.slots:
+            slot.begin_iteration(iteration)
         std = policy.log_std.exp().numpy().astype(np.float64)
         segments = [Segment(extras={k: [] for k in self.info_keys}) for _ in self.slots]
         active = list(range(len(self.slots)))
@@ -183,11 +210,15 @@ class EnvGroup:
                 seg.episode_end.append(ended)
                 for k in self.info_keys:
                     seg.extras[k].append(np.asarray(info[k], dtype=np.float32))
-                for k, v in info.get("reward_terms", {}).items():
-                    seg.reward_terms.setdefault(k, []).append(float(v))
+                for k, v in info.items():
+                    if k.startswith("reward_") and np.isscalar(v):
+                        seg.reward_terms.setdefault(k.removeprefix("reward_"), []).append(v)
                 if ended:
                     seg.episode_returns.append(slot.ep_return)
                     seg.episode_lengths.append(slot.ep_length)
+                    for k in EPISODE_METRICS:
+                        if k in info:
+                            seg.episode_metrics.setdefault(k, []).append(float(info[k]))
                     slot.ep_return, slot.ep_length = 0.0, 0
                     next_obs, _ = slot.env.reset()
                     next_obs = np.asarray(next_obs, dtype=np.float32)
@@ -288,13 +319,14 @@ class RolloutWorkers:
     def collect(
         self,
         policy: GaussianPolicy,
+        iteration: int,
         samples: int,
         rate: float,
         finish_episodes: bool = False,
         extra_cap: int = 2000,
     ) -> Batch:
         steps_per_slot = -(-samples // self.num_envs)  # ceil
-        args = (steps_per_slot, rate, finish_episodes, extra_cap)
+        args = (iteration, steps_per_slot, rate, finish_episodes, extra_cap)
         if self.local is not None:
             return Batch.concat(self.local.collect(policy, *args))
         weights = {k: v.detach().cpu() for k, v in policy.state_dict().items()}

@@ -1,10 +1,11 @@
 """Exact snapshots of a running env, so a resumed run continues its episodes bit for bit.
 
 An env may define `get_state() -> dict` / `set_state(dict)` on its unwrapped class
-(values: numpy arrays, numbers, strings). Otherwise, for Gymnasium's MuJoCo envs, the
-snapshot is MuJoCo's full integration state (mj_getState with mjSTATE_INTEGRATION, which
-the MuJoCo docs call sufficient for bitwise-reproducible stepping), the env's np_random
-state and the TimeLimit wrapper's step count.
+(values: numpy arrays, numbers, strings). For Gymnasium's own MuJoCo envs (whose state is
+the simulator's) the snapshot is MuJoCo's full integration state (mj_getState with
+mjSTATE_INTEGRATION, which the MuJoCo docs call sufficient for bitwise-reproducible
+stepping), the env's np_random state and the TimeLimit wrapper's step count. Any other
+env raises SnapshotUnsupported; the rollout then starts fresh episodes every iteration.
 """
 
 import json
@@ -12,6 +13,7 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 
 
 class SnapshotUnsupported(RuntimeError):
@@ -38,7 +40,7 @@ def get_env_state(env: gym.Env) -> dict[str, Any]:
     if hasattr(u, "get_state") and hasattr(u, "set_state"):
         state["env"] = u.get_state()
         return state
-    if hasattr(u, "model") and hasattr(u, "data"):
+    if isinstance(u, MujocoEnv):
         import mujoco
 
         spec = mujoco.mjtState.mjSTATE_INTEGRATION
@@ -46,7 +48,7 @@ def get_env_state(env: gym.Env) -> dict[str, Any]:
         mujoco.mj_getState(u.model, u.data, buf, spec)
         state["mujoco"] = buf
         return state
-    raise SnapshotUnsupported(f"{u} has neither get_state/set_state nor a MuJoCo model")
+    raise SnapshotUnsupported(f"{u} has no get_state/set_state and is not a Gymnasium MujocoEnv")
 
 
 def set_env_state(env: gym.Env, state: dict[str, Any]) -> None:

@@ -98,6 +98,10 @@ class Trainer:
         path = self.run_dir.checkpoint_path(self.iteration)
         save_checkpoint(path, payload)
         self.run_dir.mark_latest(path)
+        keep = self.cfg.keep_checkpoints
+        if keep:  # AMP's replay buffers make each file ~180 MB
+            for old in sorted(self.run_dir.checkpoints.glob("ckpt_*.pt"))[:-keep]:
+                old.unlink()
         return path
 
     def restore(self, path: Path) -> None:
@@ -138,6 +142,7 @@ class Trainer:
         rate = cfg.rollout.exploration.rate(self.samples)
         batch = self.workers.collect(
             self.policy,
+            self.iteration + 1,
             cfg.rollout.samples_per_iter,
             rate,
             cfg.rollout.finish_episodes,
@@ -160,6 +165,7 @@ class Trainer:
             "iteration_s": time.monotonic() - t0,
         }
         row.update({f"reward/{k}": v for k, v in batch.reward_terms.items()})
+        row.update({f"episode_{k}": v for k, v in batch.episode_metrics.items()})
         row.update(metrics)
         return row
 
