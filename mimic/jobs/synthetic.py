@@ -55,6 +55,7 @@ def run(config: SyntheticConfig, ctx) -> dict:
     from mimic.jobs.runner import JobStopped
 
     run_dir = ctx.run_dir
+    run_dir.path.mkdir(parents=True, exist_ok=True)
     a, b = _problem(config)
     w = np.zeros(config.dim)
     start = 1
