@@ -47,9 +47,7 @@ def test_lsgan_loss_is_zero_at_the_targets():
 def test_gail_loss_and_reward():
     logit = torch.tensor([0.0, 2.0])
     torch.testing.assert_close(gail_reward(logit), -torch.log(1 - torch.sigmoid(logit)))
-    assert cross_entropy_loss(torch.zeros(2), torch.zeros(2)).item() == pytest.approx(
-        2 * np.log(2)
-    )
+    assert cross_entropy_loss(torch.zeros(2), torch.zeros(2)).item() == pytest.approx(2 * np.log(2))
 
 
 def test_replay_buffer_appends_then_overwrites_random_slots():

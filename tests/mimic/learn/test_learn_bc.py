@@ -2,7 +2,7 @@ import numpy as np
 import torch
 
 from mimic.learn.bc import BehaviourCloning
-from mimic.learn.config import BCConfig, TrainConfig
+from mimic.learn.config import TrainConfig
 from mimic.learn.networks import GaussianPolicy
 
 
@@ -14,11 +14,18 @@ def test_bc_recovers_a_linear_gaussian_expert(tmp_path):
     obs = rng.normal(size=(4000, 3)).astype(np.float32)
     actions = (obs @ w.T + b + sigma * rng.normal(size=(4000, 2))).astype(np.float32)
     np.savez(tmp_path / "expert.npz", obs=obs, actions=actions)
-    cfg = TrainConfig.model_validate({
-        "env": {"id": "InvertedPendulum-v5"},  # not stepped: only the dataset is used
-        "algo": {"name": "bc", "expert": {"source": "dataset", "path": str(tmp_path / "expert.npz")},
-                 "epochs_per_iter": 1, "lr": 3e-3, "batch_size": 200},
-    })
+    cfg = TrainConfig.model_validate(
+        {
+            "env": {"id": "InvertedPendulum-v5"},  # not stepped: only the dataset is used
+            "algo": {
+                "name": "bc",
+                "expert": {"source": "dataset", "path": str(tmp_path / "expert.npz")},
+                "epochs_per_iter": 1,
+                "lr": 3e-3,
+                "batch_size": 200,
+            },
+        }
+    )
     torch.manual_seed(0)
     policy = GaussianPolicy(3, 2, [32], "tanh", init_std=1.0, learn_std=True)
     bc = BehaviourCloning(policy, cfg.algo, cfg)

@@ -10,11 +10,13 @@ def td_lambda_by_definition(r, v, v_next, terminated, gamma, lam):
     n = len(r)
     out = []
     for t in range(n):
-        def n_step(k):
+
+        def n_step(k, t=t):
             ret = sum(gamma**i * r[t + i] for i in range(k))
             end = t + k - 1
             boot = 0.0 if (end == n - 1 and terminated) else (v_next[end])
             return ret + gamma**k * boot
+
         horizon = n - t
         val = (1 - lam) * sum(lam ** (k - 1) * n_step(k) for k in range(1, horizon))
         out.append(val + lam ** (horizon - 1) * n_step(horizon))
@@ -25,16 +27,26 @@ def test_hand_computed_two_steps_terminated():
     # γ = 0.5, λ = 0.5; r = (1, 2), V = (0.5, 1.0), fall after step 2
     # δ1 = 2 + 0 - 1 = 1;  δ0 = 1 + 0.5·1.0 - 0.5 = 1;  Â0 = δ0 + γλ·δ1 = 1.25
     adv, ret = gae_advantages(
-        np.array([1.0, 2.0]), np.array([0.5, 1.0]), np.array([1.0, 9.0]),
-        np.array([False, True]), np.array([False, True]), 0.5, 0.5,
+        np.array([1.0, 2.0]),
+        np.array([0.5, 1.0]),
+        np.array([1.0, 9.0]),
+        np.array([False, True]),
+        np.array([False, True]),
+        0.5,
+        0.5,
     )
     np.testing.assert_allclose(adv, [1.25, 1.0])
     np.testing.assert_allclose(ret, [1.75, 2.0])
 
 
 def test_truncation_bootstraps_and_termination_does_not():
-    kw = dict(rewards=np.array([1.0]), values=np.array([0.0]), next_values=np.array([10.0]),
-              gamma=0.9, lam=0.95)
+    kw = dict(
+        rewards=np.array([1.0]),
+        values=np.array([0.0]),
+        next_values=np.array([10.0]),
+        gamma=0.9,
+        lam=0.95,
+    )
     _, trunc = gae_advantages(**kw, terminated=np.array([False]), episode_end=np.array([True]))
     _, term = gae_advantages(**kw, terminated=np.array([True]), episode_end=np.array([True]))
     assert trunc[0] == pytest.approx(1.0 + 0.9 * 10.0)

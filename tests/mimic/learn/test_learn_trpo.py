@@ -20,11 +20,9 @@ def test_conjugate_gradient_solves_a_known_spd_system():
 
 def _setup(name: str, max_kl: float):
     torch.manual_seed(1)
-    policy = GaussianPolicy(5, 2, [32], "tanh", init_std=0.5, learn_std=True,
-                            init_output_scale=0.5)
+    policy = GaussianPolicy(5, 2, [32], "tanh", init_std=0.5, learn_std=True, init_output_scale=0.5)
     value = ValueFunction(5, [8], "tanh", policy.obs_norm)
-    trpo = TRPO(policy, value, TRPOConfig(name=name, max_kl=max_kl, cg_damping=0.0,
-                                          cg_iters=50))
+    trpo = TRPO(policy, value, TRPOConfig(name=name, max_kl=max_kl, cg_damping=0.0, cg_iters=50))
     g = torch.Generator().manual_seed(2)
     obs = torch.randn(512, 5, generator=g)
     with torch.no_grad():

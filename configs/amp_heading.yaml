@@ -1,0 +1,52 @@
+# AMP with a heading/speed task (spec §10, §13; ct_agent_humanoid_amp_tasks, scene heading_amp)
+# on the run clip: r = 0.5·r_style + 0.5·r_task, γ = 0.99. The env returns the task reward
+# alone (style_weight 0, task_weight 1) and the learner mixes in its own style reward.
+# Deviations: Adam step sizes (original: momentum SGD, actor 4e-6, critic 2e-5, disc 1e-5);
+# the original trains on a dataset of run clips, here the single shipped run clip; value
+# targets clipped to [0, 2]/(1-γ); two-hour wall limit.
+env:
+  id: mimic/HumanoidHeadingAMP-v0
+  kwargs: {motion: run, horizon: 20.0, style_weight: 0.0, task_weight: 1.0}
+  action_scaling: none
+algo:
+  name: amp
+  gamma: 0.99
+  lam: 0.95
+  epochs: 1
+  minibatch_size: 256
+  actor_lr: 1.0e-4
+  critic_lr: 1.0e-3
+  actor_weight_decay: 5.0e-4
+  advantage_clip: 4.0
+  bound_loss_weight: 10.0
+  reward_range: [0.0, 2.0]
+  disc:
+    hidden: [1024, 512]
+    lr: 5.0e-5
+    batch_size: 256
+    steps_per_batch: 2
+    weight_decay: 5.0e-4
+    logit_reg: 0.05
+  grad_penalty: 10.0
+  expert_buffer: 100000
+  agent_buffer: 100000
+  style_reward_scale: 2.0
+  task_reward_lerp: 0.5
+policy:
+  hidden: [1024, 512]
+  value_hidden: [1024, 512]
+  init_std: 0.05
+  learn_std: false
+  init_output_scale: 0.01
+rollout:
+  samples_per_iter: 4096
+  num_envs: 8
+  finish_episodes: true
+  exploration: {rate_begin: 1.0, rate_end: 0.2, anneal_samples: 200.0e+6}
+iterations: 100000
+max_wall_time_s: 7200
+checkpoint_every: 25
+keep_checkpoints: 3
+eval_every: 100
+eval_episodes: 4
+seed: 0

@@ -1,0 +1,50 @@
+# AMP on the spinkick clip (spec §10; scene imitate_amp): style reward only.
+# Deviations: Adam step sizes (original: momentum SGD, actor 2e-6, critic 5e-4, disc 1e-5);
+# value targets clipped to [0, 2]/(1-γ), the style reward's own range (the original clips at
+# [0, 1]/(1-γ), capping returns below what r_style ∈ [0, 2] can reach); two-hour wall limit.
+env:
+  id: mimic/HumanoidAMP-v0
+  kwargs: {motion: spinkick, horizon: 20.0}
+  action_scaling: none
+algo:
+  name: amp
+  gamma: 0.95
+  lam: 0.95
+  epochs: 1
+  minibatch_size: 256
+  actor_lr: 1.0e-4
+  critic_lr: 1.0e-3
+  actor_weight_decay: 5.0e-4
+  advantage_clip: 4.0
+  bound_loss_weight: 10.0
+  reward_range: [0.0, 2.0]
+  disc:
+    hidden: [1024, 512]
+    lr: 5.0e-5
+    batch_size: 256
+    steps_per_batch: 2
+    weight_decay: 5.0e-4
+    logit_reg: 0.05
+  grad_penalty: 10.0
+  expert_buffer: 100000
+  agent_buffer: 100000
+  style_reward_scale: 2.0
+  task_reward_lerp: 0.0
+policy:
+  hidden: [1024, 512]
+  value_hidden: [1024, 512]
+  init_std: 0.05
+  learn_std: false
+  init_output_scale: 0.01
+rollout:
+  samples_per_iter: 4096
+  num_envs: 8
+  finish_episodes: true
+  exploration: {rate_begin: 1.0, rate_end: 0.2, anneal_samples: 200.0e+6}
+iterations: 100000
+max_wall_time_s: 7200
+checkpoint_every: 25
+keep_checkpoints: 3
+eval_every: 100
+eval_episodes: 4
+seed: 0

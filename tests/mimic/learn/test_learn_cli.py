@@ -1,0 +1,104 @@
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import yaml
+
+from mimic.cli import main
+from mimic.jobs import validate_config
+from mimic.jobs.rundir import RunDir
+
+CONFIGS = Path(__file__).parents[3] / "configs"
+SMOKE_PPO = str(CONFIGS / "smoke_ppo.yaml")
+SMOKE_BC = str(CONFIGS / "smoke_bc.yaml")
+
+
+def test_train_writes_the_run_directory_a_worker_would(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(
+        [
+            "train",
+            SMOKE_PPO,
+            "--out",
+            str(out),
+            "--quiet",
+            "--set",
+            "iterations=2",
+            "--set",
+            "algo.actor_lr=1e-3",
+        ]
+    )
+    assert code == 0
+    run = RunDir(out)
+    kind, config = run.read_job()
+    assert kind == "train"
+    assert config["iterations"] == 2 and config["algo"]["actor_lr"] == 1e-3
+    validate_config(kind, config)  # what the API and `mimic job run` accept
+    rows = run.read_metrics()
+    assert [r["step"] for r in rows] == [0, 1]
+    for key in (
+        "samples",
+        "wall_time",
+        "episode_return",
+        "value_loss",
+        "kl",
+        "clip_fraction",
+        "entropy",
+        "samples_per_s",
+    ):
+        assert key in rows[-1], key
+    assert run.latest_checkpoint().name == "ckpt_00000001.pt"
+    assert json.loads((out / "eval" / "final.json").read_text())["num_episodes"] == 1
+    assert run.read_result()["iterations"] == 2
+    assert json.loads((out / "progress.json").read_text())["done"] == 2
+    assert "done: 2 iterations" in capsys.readouterr().out
+
+    # --resume continues the same run with more iterations
+    assert main(["train", "--resume", str(out), "--set", "iterations=3", "--quiet"]) == 0
+    assert [r["step"] for r in run.read_metrics()] == [0, 1, 2]
+    capsys.readouterr()
+
+    # eval of the run dir, as JSON
+    assert main(["eval", str(out), "--episodes", "2", "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["num_episodes"] == 2 and len(record["episodes"]) == 2
+    assert record["checkpoint"].endswith("ckpt_00000002.pt")
+
+
+def test_bad_input_is_refused_with_the_reason(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"algo": {"name": "ppo", "clip_ratio": 3}}))
+    assert main(["train", str(bad), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "algo.ppo.clip_ratio" in err and "less than 1" in err
+    assert not (tmp_path / "r").exists()  # nothing written
+    assert main(["train", str(bad), "--out", str(tmp_path / "r"), "--set", "nokey"]) == 2
+    assert "KEY=VALUE" in capsys.readouterr().err
+    assert main(["train", SMOKE_PPO]) == 2
+    assert "exactly one of --out" in capsys.readouterr().err
+    assert main(["eval", str(tmp_path), "--episodes", "1"]) == 2
+    assert "has no checkpoint" in capsys.readouterr().err
+    junk = tmp_path / "junk.pt"
+    junk.write_bytes(b"not a checkpoint")
+    assert main(["eval", str(junk)]) == 2
+    assert "not a loadable MimicLab checkpoint" in capsys.readouterr().err
+
+
+def test_existing_run_directory_is_not_overwritten(tmp_path):
+    out = tmp_path / "run"
+    assert main(["train", SMOKE_BC, "--out", str(out), "--quiet"]) == 0
+    before = (out / "metrics.jsonl").read_text()
+    assert main(["train", SMOKE_BC, "--out", str(out), "--quiet"]) == 2
+    assert (out / "metrics.jsonl").read_text() == before
+
+
+def test_config_schemas_import_without_torch_or_mujoco():
+    code = (
+        "import sys, mimic.jobs as j; s = j.get_kind('train').config_model.model_json_schema();"
+        "assert 'torch' not in sys.modules and 'mujoco' not in sys.modules;"
+        "print(sorted(s['$defs']))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    for model in ("PPOConfig", "TRPOConfig", "AMPConfig", "GAILConfig", "BCConfig"):
+        assert model in out.stdout
