@@ -21,7 +21,13 @@ from torch import nn
 
 from mimic.learn.config import AMPConfig, TrainConfig
 from mimic.learn.envs import make_env
-from mimic.learn.networks import Discriminator, GaussianPolicy, ValueFunction, weight_l2
+from mimic.learn.networks import (
+    Discriminator,
+    GaussianPolicy,
+    ValueFunction,
+    device_of,
+    weight_l2,
+)
 from mimic.learn.ppo import PPO
 from mimic.learn.replay import ReplayBuffer
 from mimic.learn.rollout import Batch
@@ -79,17 +85,20 @@ class AMP:
         dim = self.expert(1).shape[1]
         d = cfg.disc
         self.disc = Discriminator(dim, d.hidden, d.init_output_scale, d.obs_norm_samples)
+        self.disc.to(device_of(policy))
         self.disc_opt = torch.optim.Adam(self.disc.parameters(), lr=d.lr)
         self.expert_buffer = ReplayBuffer(cfg.expert_buffer, dim)
         self.agent_buffer = ReplayBuffer(cfg.agent_buffer, dim)
 
     def update(self, batch: Batch, generator: torch.Generator) -> dict[str, float]:
         cfg = self.cfg
-        agent = torch.as_tensor(batch.extras["amp_obs"])
+        agent = torch.as_tensor(batch.extras["amp_obs"])  # buffers live on the CPU
         expert = torch.as_tensor(self.expert(len(batch)))
-        self.disc.in_norm.update(torch.cat([expert, agent]))
+        dev = device_of(self.disc)
+        self.disc.in_norm.update(torch.cat([expert, agent]).to(dev))
         with torch.no_grad():
-            r_style = style_reward(self.disc(agent), cfg.style_reward_scale).numpy()
+            logits = self.disc(agent.to(dev))
+            r_style = style_reward(logits, cfg.style_reward_scale).cpu().numpy()
         rewards = (1 - cfg.task_reward_lerp) * r_style + cfg.task_reward_lerp * batch.rewards
         stats = self.ppo.update(batch, generator, rewards=rewards)
         self.expert_buffer.add(expert, generator)
@@ -126,8 +135,9 @@ class AMP:
         steps = math.ceil(d.steps_per_batch * n / d.batch_size)
         logs: dict[str, list[float]] = {}
         for _ in range(steps):
-            expert = self.expert_buffer.sample(d.batch_size, generator)
-            agent = self.agent_buffer.sample(d.batch_size, generator)
+            dev = device_of(self.disc)
+            expert = self.expert_buffer.sample(d.batch_size, generator).to(dev)
+            agent = self.agent_buffer.sample(d.batch_size, generator).to(dev)
             loss, terms = self.discriminator_loss(expert, agent)
             self.disc_opt.zero_grad()
             loss.backward()

@@ -12,7 +12,7 @@ from torch import nn
 
 from mimic.learn.config import BCConfig, TrainConfig
 from mimic.learn.expert import load_expert_data
-from mimic.learn.networks import GaussianPolicy, weight_l2
+from mimic.learn.networks import GaussianPolicy, device_of, weight_l2
 
 
 def gaussian_nll(policy: GaussianPolicy, obs: torch.Tensor, actions: torch.Tensor):
@@ -27,8 +27,8 @@ class BehaviourCloning:
         self.policy, self.cfg = policy, cfg
         env = train.env
         data = load_expert_data(cfg.expert, env.id, env.kwargs, env.action_scaling, train.seed)
-        self.obs = torch.as_tensor(data["obs"])
-        self.actions = torch.as_tensor(data["actions"])
+        self.obs = torch.as_tensor(data["obs"], device=device_of(policy))
+        self.actions = torch.as_tensor(data["actions"], device=device_of(policy))
         if self.obs.shape[1] != policy.obs_norm.mean.shape[0]:
             raise ValueError(
                 f"expert observations have {self.obs.shape[1]} features, the env "

@@ -6,14 +6,14 @@ import torch
 from torch import nn
 
 from mimic.learn.gae import gae_advantages
-from mimic.learn.networks import ValueFunction, weight_l2
+from mimic.learn.networks import ValueFunction, device_of, weight_l2
 from mimic.learn.rollout import Batch
 
 
 @torch.no_grad()
 def _values(value: ValueFunction, obs: np.ndarray, chunk: int = 8192) -> np.ndarray:
-    x = torch.as_tensor(obs)
-    return torch.cat([value(x[i : i + chunk]) for i in range(0, len(x), chunk)]).numpy()
+    x = torch.as_tensor(obs, device=device_of(value))
+    return torch.cat([value(x[i : i + chunk]) for i in range(0, len(x), chunk)]).cpu().numpy()
 
 
 def advantages_and_targets(

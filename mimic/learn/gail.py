@@ -16,7 +16,13 @@ from torch import nn
 
 from mimic.learn.config import GAILConfig, TrainConfig
 from mimic.learn.expert import load_expert_data
-from mimic.learn.networks import Discriminator, GaussianPolicy, ValueFunction, weight_l2
+from mimic.learn.networks import (
+    Discriminator,
+    GaussianPolicy,
+    ValueFunction,
+    device_of,
+    weight_l2,
+)
 from mimic.learn.ppo import PPO
 from mimic.learn.rollout import Batch
 
@@ -49,19 +55,21 @@ class GAIL:
         d = cfg.disc
         self.disc = Discriminator(
             self.expert.shape[1], d.hidden, d.init_output_scale, d.obs_norm_samples
-        )
+        ).to(device_of(policy))
+        self.expert = self.expert.to(device_of(policy))
         self.disc.in_norm.update(self.expert)
         self.disc_opt = torch.optim.Adam(self.disc.parameters(), lr=d.lr)
 
     def disc_inputs(self, batch: Batch) -> torch.Tensor:
         second = batch.actions if self.cfg.name == "gail" else batch.next_obs
-        return torch.as_tensor(np.concatenate([batch.obs, second], axis=1))
+        x = np.concatenate([batch.obs, second], axis=1)
+        return torch.as_tensor(x, device=device_of(self.disc))
 
     def update(self, batch: Batch, generator: torch.Generator) -> dict[str, float]:
         cfg = self.cfg
         agent = self.disc_inputs(batch)
         with torch.no_grad():
-            r_gail = gail_reward(self.disc(agent)).numpy().astype(np.float64)
+            r_gail = gail_reward(self.disc(agent)).cpu().numpy().astype(np.float64)
         rewards = (1 - cfg.task_reward_lerp) * r_gail + cfg.task_reward_lerp * batch.rewards
         stats = self.ppo.update(batch, generator, rewards=rewards)
         stats.update(self.update_discriminator(agent, generator))

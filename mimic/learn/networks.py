@@ -24,6 +24,10 @@ def mlp(sizes: list[int], activation: str = "relu") -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def device_of(module: nn.Module) -> torch.device:
+    return next(module.parameters()).device
+
+
 def weight_l2(module: nn.Module) -> torch.Tensor:
     """½ Σ‖W‖² over the weight matrices of every Linear layer (biases excluded)."""
     terms = [0.5 * m.weight.pow(2).sum() for m in module.modules() if isinstance(m, nn.Linear)]

@@ -19,7 +19,7 @@ from torch import nn
 
 from mimic.learn.config import PPOConfig
 from mimic.learn.critic import advantages_and_targets, fit_critic
-from mimic.learn.networks import GaussianPolicy, ValueFunction, weight_l2
+from mimic.learn.networks import GaussianPolicy, ValueFunction, device_of, weight_l2
 from mimic.learn.rollout import Batch
 
 
@@ -77,14 +77,15 @@ class PPO:
         adv, targets = advantages_and_targets(
             self.value, batch, rewards, cfg.gamma, cfg.lam, cfg.reward_range
         )
-        obs = torch.as_tensor(batch.obs)
+        dev = device_of(self.value)
+        obs = torch.as_tensor(batch.obs, device=dev)
         stats = {"value_target_mean": float(targets.mean())}
         stats.update(self._update_actor(batch, adv, generator))
         stats["value_loss"] = fit_critic(
             self.value,
             self.critic_opt,
             obs,
-            torch.as_tensor(targets, dtype=torch.float32),
+            torch.as_tensor(targets, dtype=torch.float32, device=dev),
             cfg.epochs,
             cfg.minibatch_size,
             cfg.critic_weight_decay,
@@ -103,11 +104,14 @@ class PPO:
         a = adv[keep]
         if cfg.normalize_advantages:
             a = standardise(a, cfg.advantage_clip)
-        obs = torch.as_tensor(batch.obs[keep])
-        actions = torch.as_tensor(batch.actions[keep])
+        dev = device_of(self.policy)
+        obs = torch.as_tensor(batch.obs[keep], device=dev)
+        actions = torch.as_tensor(batch.actions[keep], device=dev)
         with torch.no_grad():
             old_log_probs = self.policy.log_prob(obs, actions)
-        data = PolicyBatch(obs, actions, old_log_probs, torch.as_tensor(a, dtype=torch.float32))
+        data = PolicyBatch(
+            obs, actions, old_log_probs, torch.as_tensor(a, dtype=torch.float32, device=dev)
+        )
         logs: dict[str, list[float]] = {"policy_loss": [], "clip_fraction": [], "kl": []}
         logs.update(bound_loss=[], entropy=[])
         params = [p for p in self.policy.parameters() if p.requires_grad]

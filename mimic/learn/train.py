@@ -7,6 +7,7 @@ next iteration depends on. Resuming from the checkpoint of iteration k continues
 on CPU with a fixed seed, writes the rows an uninterrupted run would have written.
 """
 
+import copy
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -23,6 +24,14 @@ from mimic.learn.evaluate import evaluate_policy, write_eval_record
 from mimic.learn.learners import build_learner
 from mimic.learn.networks import GaussianPolicy, ValueFunction
 from mimic.learn.rollout import PolicySpec, RolloutWorkers, probe_env
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device 'cuda' asked for, but torch sees no CUDA device")
+    return torch.device(name)
 
 
 class TrainingStopped(Exception):
@@ -64,6 +73,13 @@ class Trainer:
         self.value = ValueFunction(
             obs_dim, cfg.policy.value_hidden, cfg.policy.activation, self.policy.obs_norm
         )
+        self.device = resolve_device(cfg.device)
+        # rollouts and evaluation act with a CPU copy, refreshed after every update
+        self.actor = self.policy
+        if self.device.type != "cpu":
+            self.actor = copy.deepcopy(self.policy)
+            self.policy.to(self.device)
+            self.value.to(self.device)
         self.learner = build_learner(cfg, self.policy, self.value)
         self.iteration = -1  # last finished iteration
         self.samples = 0
@@ -118,6 +134,7 @@ class Trainer:
         nets = self.learner.networks()
         for name, module in nets.items():
             module.load_state_dict(state["networks"][name])
+        self._sync_actor()
         self.learner.load_optimiser_states(state["optimisers"])
         self.learner.load_extra_state(state["learner"])
         torch.set_rng_state(state["rng"]["torch"])
@@ -136,12 +153,13 @@ class Trainer:
         t0 = time.monotonic()
         if self.workers is None:  # offline learners (BC): no env steps
             metrics = self.learner.update(None, self.generator)
+            self._sync_actor()
             self.samples += int(metrics.pop("samples"))
             self.iteration += 1
             return {"samples": float(self.samples), "iteration_s": time.monotonic() - t0, **metrics}
         rate = cfg.rollout.exploration.rate(self.samples)
         batch = self.workers.collect(
-            self.policy,
+            self.actor,
             self.iteration + 1,
             cfg.rollout.samples_per_iter,
             rate,
@@ -149,8 +167,9 @@ class Trainer:
             cfg.rollout.max_episode_steps_cap,
         )
         collect_s = time.monotonic() - t0
-        self.policy.obs_norm.update(torch.as_tensor(batch.obs))
+        self.policy.obs_norm.update(torch.as_tensor(batch.obs, device=self.device))
         metrics = self.learner.update(batch, self.generator)
+        self._sync_actor()
         self.samples += len(batch)
         self.iteration += 1
         row = {
@@ -169,9 +188,13 @@ class Trainer:
         row.update(metrics)
         return row
 
+    def _sync_actor(self) -> None:
+        if self.actor is not self.policy:
+            self.actor.load_state_dict(self.policy.state_dict())
+
     def evaluate(self, name: str) -> dict[str, Any]:
         record = evaluate_policy(
-            self.policy,
+            self.actor,
             self.cfg.env.id,
             self.cfg.env.kwargs,
             self.cfg.eval_episodes,

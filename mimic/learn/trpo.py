@@ -20,7 +20,7 @@ from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from mimic.learn.config import TRPOConfig
 from mimic.learn.critic import advantages_and_targets, fit_critic
-from mimic.learn.networks import GaussianPolicy, ValueFunction
+from mimic.learn.networks import GaussianPolicy, ValueFunction, device_of
 from mimic.learn.rollout import Batch
 
 
@@ -135,16 +135,17 @@ class TRPO:
         a = adv[keep]
         if cfg.normalize_advantages:
             a = (a - a.mean()) / (a.std() + 1e-8)
+        dev = device_of(self.policy)
         stats = self.policy_step(
-            torch.as_tensor(batch.obs[keep]),
-            torch.as_tensor(batch.actions[keep]),
-            torch.as_tensor(a, dtype=torch.float32),
+            torch.as_tensor(batch.obs[keep], device=dev),
+            torch.as_tensor(batch.actions[keep], device=dev),
+            torch.as_tensor(a, dtype=torch.float32, device=dev),
         )
         stats["value_loss"] = fit_critic(
             self.value,
             self.critic_opt,
-            torch.as_tensor(batch.obs),
-            torch.as_tensor(targets, dtype=torch.float32),
+            torch.as_tensor(batch.obs, device=dev),
+            torch.as_tensor(targets, dtype=torch.float32, device=dev),
             cfg.critic_epochs,
             cfg.minibatch_size,
             cfg.critic_weight_decay,

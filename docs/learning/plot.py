@@ -1,0 +1,75 @@
+"""Learning curves of training run directories as PNGs (for the README's "Learning results").
+
+    .venv/bin/python docs/learning/plot.py OUT.png RUN_DIR [RUN_DIR ...] [--title T]
+
+Each run contributes its metrics.jsonl (episode return and length, and for the humanoid
+envs the training episodes' pose error and DTW cost) against samples and wall-clock hours,
+and its eval/*.json records (deterministic policy) as markers.
+"""
+
+import argparse
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+PANELS = [
+    ("episode_return", "episode return (training)", "return"),
+    ("episode_length", "episode length, steps (training)", "length"),
+    ("episode_pose_error", "pose error, m (training episodes)", "pose_error"),
+    ("episode_dtw_cost", "DTW cost (training episodes)", "dtw_cost"),
+]
+
+
+def _rows(run: Path) -> list[dict]:
+    return [json.loads(line) for line in (run / "metrics.jsonl").read_text().splitlines() if line]
+
+
+def _evals(run: Path) -> list[dict]:
+    out = []
+    for path in sorted((run / "eval").glob("*.json")):
+        rec = json.loads(path.read_text())
+        if "samples" in rec:
+            out.append(rec)
+    return sorted(out, key=lambda r: r["samples"])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("out")
+    ap.add_argument("runs", nargs="+")
+    ap.add_argument("--title", default="")
+    args = ap.parse_args()
+    runs = [Path(r) for r in args.runs]
+    data = {r: (_rows(r), _evals(r)) for r in runs}
+    panels = [p for p in PANELS if any(p[0] in row for rows, _ in data.values() for row in rows)]
+    fig, axes = plt.subplots(len(panels), 2, figsize=(10, 2.6 * len(panels)), squeeze=False)
+    for i, (key, label, eval_key) in enumerate(panels):
+        for run, (rows, evals) in data.items():
+            pts = [(r["samples"], r["wall_time"] / 3600, r[key]) for r in rows if key in r]
+            if not pts:
+                continue
+            samples, hours, values = zip(*pts, strict=True)
+            line = axes[i, 0].plot(samples, values, lw=0.8, label=run.name)[0]
+            axes[i, 1].plot(hours, values, lw=0.8, color=line.get_color())
+            ev = [(e["samples"], e[eval_key]["mean"]) for e in evals if eval_key in e]
+            if ev:
+                xs, ys = zip(*ev, strict=True)
+                axes[i, 0].plot(xs, ys, "o", ms=4, color=line.get_color(), label="eval")
+        axes[i, 0].set_ylabel(label, fontsize=8)
+        axes[i, 0].set_xlabel("samples")
+        axes[i, 1].set_xlabel("wall-clock hours (2 shared CPU cores)")
+        for ax in axes[i]:
+            ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    fig.suptitle(args.title)
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=90)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
