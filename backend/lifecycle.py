@@ -53,6 +53,7 @@ def create_job(
         max_attempts=max_attempts,
         source_job_id=source_job_id,
         state=QUEUED,
+        enqueued_at=utcnow(),
     )
     s.add(job)
     s.flush()
@@ -60,8 +61,25 @@ def create_job(
     return job
 
 
-def mark_enqueued(s: Session, job_ids: list[int]) -> None:
-    s.execute(update(Job).where(Job.id.in_(job_ids)).values(enqueued_at=utcnow()))
+# Sending a job's message: every transition into `queued` stamps enqueued_at (the message
+# is on its way; a reconciler must not send a second one), the sender publishes after its
+# commit and clears the stamp if the broker refused, so that reconciliation sends it later.
+
+
+def mark_unsent(s: Session, job_ids: list[int]) -> None:
+    s.execute(update(Job).where(Job.id.in_(job_ids)).values(enqueued_at=None))
+
+
+def take_for_sending(s: Session, job_id: int, seen: datetime | None) -> bool:
+    """Stamp a queued job whose enqueued_at is still `seen`; False if another sender won."""
+    same = Job.enqueued_at.is_(None) if seen is None else Job.enqueued_at == seen
+    return bool(
+        s.execute(
+            update(Job)
+            .where(Job.id == job_id, Job.state == QUEUED, same)
+            .values(enqueued_at=utcnow())
+        ).rowcount
+    )
 
 
 def request_cancel(s: Session, job: Job) -> None:
@@ -93,7 +111,7 @@ def retry(s: Session, job: Job, extra_attempts: int) -> None:
             cancel_requested=False,
             error=None,
             finished_at=None,
-            enqueued_at=None,
+            enqueued_at=utcnow(),
             max_attempts=job.attempts + extra_attempts,
         )
     )
@@ -183,7 +201,7 @@ def requeue_running(s: Session, job_id: int, worker_id: str | None, reason: str)
     if worker_id is not None:
         cond.append(Job.worker_id == worker_id)
     done = s.execute(
-        update(Job).where(*cond).values(state=QUEUED, worker_id=None, enqueued_at=None)
+        update(Job).where(*cond).values(state=QUEUED, worker_id=None, enqueued_at=utcnow())
     ).rowcount
     if done:
         attempt = s.scalar(select(Job.attempts).where(Job.id == job_id)) or 0
@@ -211,7 +229,7 @@ def reconcile_lost_runs(s: Session, stale_after_s: float, now: datetime | None =
         if job.cancel_requested:
             values = {"state": CANCELLED, "finished_at": now, "error": reason}
         elif job.attempts < job.max_attempts:
-            values = {"state": QUEUED, "worker_id": None, "enqueued_at": None}
+            values = {"state": QUEUED, "worker_id": None, "enqueued_at": now}
         else:
             values = {
                 "state": FAILED,
@@ -227,7 +245,7 @@ def reconcile_lost_runs(s: Session, stale_after_s: float, now: datetime | None =
 
 def waiting_jobs(
     s: Session, grace_s: float, now: datetime | None = None
-) -> tuple[list[int], list[int]]:
+) -> tuple[list[int], list[tuple[int, datetime]]]:
     """Queued jobs whose message was never sent, and those sent over grace_s ago, untaken."""
     cutoff = (now or utcnow()) - timedelta(seconds=grace_s)
     rows = s.execute(
@@ -236,5 +254,5 @@ def waiting_jobs(
         .order_by(Job.id)
     ).all()
     unsent = [i for i, at in rows if at is None]
-    overdue = [i for i, at in rows if at is not None and at < cutoff]
+    overdue = [(i, at) for i, at in rows if at is not None and at < cutoff]
     return unsent, overdue

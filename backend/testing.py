@@ -18,6 +18,8 @@ import psycopg
 
 PG_URL = os.environ.get("MIMICLAB_TEST_PG", "postgresql+psycopg://postgres@127.0.0.1:5432/test")
 REDIS_URL = os.environ.get("MIMICLAB_TEST_REDIS", "redis://127.0.0.1:6379")
+# a synthetic job of a few seconds (about 3.5 ms a step here) that checkpoints every 50 steps
+SYNTHETIC = {"steps": 1000, "work": 50, "checkpoint_every": 50, "rows": 256, "dim": 8, "batch": 16}
 
 
 @contextmanager

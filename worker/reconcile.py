@@ -1,7 +1,7 @@
 """Reconciliation: the jobs table is the truth, the broker only a wake-up call.
 
-Run on worker start and every `reconcile_interval_s` by every worker (the transitions are
-conditional UPDATEs, so workers racing here are harmless):
+Reconciler.run, on worker start and every `reconcile_interval_s`, by every worker (the
+transitions are conditional UPDATEs, so workers racing here are harmless):
 - a running job whose heartbeat is stale is re-queued from its last checkpoint, or failed
   with the reason once it has used `max_attempts`;
 - a queued job whose message was never sent (broker down at submit) is published;
@@ -30,39 +30,50 @@ from backend.settings import Settings
 log = logging.getLogger("mimiclab.worker")
 
 
-def reconcile(settings: Settings, db: Database, queue: JobQueue) -> list[int]:
-    """Returns the ids of the jobs published."""
-    with db.session() as s:
-        lifecycle.reconcile_lost_runs(s, settings.heartbeat_stale_s)
-        cutoff = utcnow() - timedelta(seconds=settings.heartbeat_stale_s)
-        s.execute(
-            update(Worker)
-            .where(Worker.state != "offline", Worker.heartbeat_at < cutoff)
-            .values(state="offline")
-        )
-    with db.session() as s:
-        unsent, overdue = lifecycle.waiting_jobs(s, settings.requeue_grace_s)
-    send = list(unsent)
-    if overdue:
-        try:
-            if queue.depth() < len(overdue):
-                send += overdue
-        except Exception as e:
-            log.warning("broker unreachable while reconciling: %s", e)
-            return []
-    published = []
-    for job_id in send:
-        try:
-            queue.publish(job_id)
-        except Exception as e:
-            log.warning("broker unreachable while reconciling: %s", e)
-            break
-        published.append(job_id)
-    if published:
+class Reconciler:
+    def __init__(self, settings: Settings, db: Database, queue: JobQueue):
+        self.settings, self.db, self.queue = settings, db, queue
+        # overdue jobs seen missing from the broker last round: a message a worker has just
+        # received but not yet claimed is missing too, for a moment, so act on the second look
+        self.suspects: set[tuple[int, object]] = set()
+
+    def run(self) -> list[int]:
+        """One round; returns the ids of the jobs published."""
+        settings, db, queue = self.settings, self.db, self.queue
         with db.session() as s:
-            lifecycle.mark_enqueued(s, published)
-        log.info("published jobs %s", published)
-    return published
+            requeued = lifecycle.reconcile_lost_runs(s, settings.heartbeat_stale_s)
+            cutoff = utcnow() - timedelta(seconds=settings.heartbeat_stale_s)
+            s.execute(
+                update(Worker)
+                .where(Worker.state != "offline", Worker.heartbeat_at < cutoff)
+                .values(state="offline")
+            )
+        with db.session() as s:
+            unsent, overdue = lifecycle.waiting_jobs(s, settings.requeue_grace_s)
+            claims: list[tuple[int, object]] = [(i, None) for i in unsent]
+            missing: set[tuple[int, object]] = set()
+            if overdue:
+                try:
+                    if queue.depth() < len(overdue):
+                        missing = set(overdue)
+                except Exception as e:
+                    log.warning("broker unreachable while reconciling: %s", e)
+            claims += sorted(missing & self.suspects, key=lambda c: c[0])
+            self.suspects = missing - self.suspects
+            send = requeued + [i for i, seen in claims if lifecycle.take_for_sending(s, i, seen)]
+        published = []
+        for n, job_id in enumerate(send):
+            try:
+                queue.publish(job_id)
+            except Exception as e:
+                log.warning("broker unreachable while reconciling: %s", e)
+                with db.session() as s:
+                    lifecycle.mark_unsent(s, send[n:])
+                break
+            published.append(job_id)
+        if published:
+            log.info("published jobs %s", published)
+        return published
 
 
 class Presence(threading.Thread):
@@ -71,6 +82,7 @@ class Presence(threading.Thread):
     def __init__(self, settings: Settings, db: Database, queue: JobQueue, worker_id: str):
         super().__init__(name="mimiclab-presence", daemon=True)
         self.settings, self.db, self.queue, self.worker_id = settings, db, queue, worker_id
+        self.reconciler = Reconciler(settings, db, queue)
         self.stopped = threading.Event()
 
     def set_state(self, state: str) -> None:
@@ -108,7 +120,7 @@ class Presence(threading.Thread):
             try:
                 self.beat()
                 if time.monotonic() >= next_reconcile:
-                    reconcile(self.settings, self.db, self.queue)
+                    self.reconciler.run()
                     next_reconcile = time.monotonic() + self.settings.reconcile_interval_s
             except Exception:  # the database may be restarting; try again next beat
                 log.exception("worker heartbeat or reconciliation failed")

@@ -209,6 +209,5 @@ class Supervisor:
             self.queue.publish(job_id)
         except Exception as e:  # broker down: reconciliation sends it later
             log.warning("could not publish job %s: %s", job_id, e)
-            return
-        with self.db.session() as s:
-            lifecycle.mark_enqueued(s, [job_id])
+            with self.db.session() as s:
+                lifecycle.mark_unsent(s, [job_id])

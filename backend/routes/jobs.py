@@ -79,8 +79,7 @@ def enqueue(s: Session, queue, job_id: int) -> None:
     try:
         queue.publish(job_id)
     except Exception:
-        return
-    lifecycle.mark_enqueued(s, [job_id])
+        lifecycle.mark_unsent(s, [job_id])
 
 
 @router.get("/kinds")

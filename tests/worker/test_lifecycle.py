@@ -57,8 +57,10 @@ def test_stale_runs_are_requeued_until_attempts_run_out(db):
             requeued = lifecycle.reconcile_lost_runs(s, stale_after_s=60)
         if attempt == 1:
             assert requeued == [job_id] and state(db, job_id).state == "queued"
-            with db.session() as s:
-                assert lifecycle.waiting_jobs(s, grace_s=30) == ([job_id], [])
+            with db.session() as s:  # stamped as sent: no second sender within the grace
+                assert lifecycle.waiting_jobs(s, grace_s=30) == ([], [])
+                unsent, overdue = lifecycle.waiting_jobs(s, grace_s=0)
+                assert unsent == [] and [i for i, _ in overdue] == [job_id]
         else:
             job = state(db, job_id)
             assert requeued == [] and job.state == "failed"
