@@ -58,7 +58,8 @@ class ActionMap:
 
     def to_physical(self, action: np.ndarray) -> np.ndarray:
         """Box action (clipped to [−1, 1]) -> exp-map components and angles (rad)."""
-        return self.mean + np.clip(np.asarray(action, dtype=float), -1.0, 1.0) * self.half_range
+        a = np.minimum(np.maximum(np.asarray(action, dtype=float), -1.0), 1.0)
+        return self.mean + a * self.half_range
 
     def hinge_targets(self, action: np.ndarray) -> np.ndarray:
         """Normalised action (28,) -> position-actuator targets (28,) in actuator order
@@ -72,21 +73,22 @@ class ActionMap:
 
 def expmap_to_xyz(v: np.ndarray) -> np.ndarray:
     """Exponential maps (..., 3) -> hinge angles (a, b, c) with R = Rx(a)·Ry(b)·Rz(c)."""
-    theta = np.linalg.norm(v, axis=-1, keepdims=True)
-    v = np.where(theta > TWO_PI, v * (TWO_PI / np.maximum(theta, 1e-12)), v)
-    theta = np.minimum(theta, TWO_PI)[..., 0]
-    small = theta < 1e-6
-    t = np.where(small, 1.0, theta)
-    a = np.where(small, 1.0, np.sin(t) / t)
-    b = np.where(small, 0.5, (1.0 - np.cos(t)) / (t * t))
+    theta = np.sqrt(np.einsum("...i,...i->...", v, v))
+    scale = np.minimum(1.0, TWO_PI / np.maximum(theta, 1e-12))  # |v| clipped to 2π
+    v = v * scale[..., None]
+    theta = theta * scale
+    # A = sin θ/θ = sinc(θ/π), B = (1 − cos θ)/θ² = ½·sinc(θ/2π)²: both smooth at θ = 0.
+    a = np.sinc(theta / np.pi)
+    b = 0.5 * np.sinc(theta / TWO_PI) ** 2
     x, y, z = v[..., 0], v[..., 1], v[..., 2]
-    # R = I + a·K + b·K², K = [v]×; only the entries the decomposition needs.
+    # R = I + A·K + B·K², K = [v]×; only the entries the decomposition needs.
     r00 = 1.0 - b * (y * y + z * z)
-    r01 = -a * z + b * x * y
-    r02 = a * y + b * x * z
-    r12 = -a * x + b * y * z
+    r01 = b * x * y - a * z
+    r02 = b * x * z + a * y
+    r12 = b * y * z - a * x
     r22 = 1.0 - b * (x * x + y * y)
-    return np.stack(
-        [np.arctan2(-r12, r22), np.arctan2(r02, np.hypot(r00, r01)), np.arctan2(-r01, r00)],
-        axis=-1,
-    )
+    out = np.empty(v.shape)
+    out[..., 0] = np.arctan2(-r12, r22)
+    out[..., 1] = np.arctan2(r02, np.sqrt(r00 * r00 + r01 * r01))
+    out[..., 2] = np.arctan2(-r01, r00)
+    return out

@@ -70,14 +70,15 @@ class AmpLayout:
         p, v = 7, 6
         for j in joints:
             if j.type == "spherical":
-                pose_sph.append(range(p, p + 6))
+                pose_sph.append(range(p, p + 6))  # normal 3, tangent 3
                 vel_sph.append(range(v, v + 3))  # v + 3 is the zero pad
                 p, v = p + 6, v + 4
             elif j.type == "revolute":
                 pose_rev.append(p)
                 vel_rev.append(v)
                 p, v = p + 1, v + 1
-        self.pose_sph = np.array(pose_sph)
+        self.pose_sph_normal = np.array(pose_sph)[:, :3]
+        self.pose_sph_tangent = np.array(pose_sph)[:, 3:]
         self.pose_rev = np.array(pose_rev)
         self.vel_sph = np.array(vel_sph)
         self.vel_rev = np.array(vel_rev)
@@ -91,37 +92,38 @@ def amp_inputs_from_state(state: CharacterState, layout: AmpLayout) -> AmpInputs
     return AmpInputs(
         root_height=state.root_pos[..., 1],
         root_rot=state.root_rot,
-        local_rot=local_rotations(state, layout.parents),
+        local_rot=state.local_rot,
         revolute_angle=state.revolute_angle,
         end_effectors=ee,
         root_vel=state.root_vel,
         root_angvel=state.body_angvel[..., 0, :],
-        local_angvel=local_angular_velocities(state, layout.parents),
+        local_angvel=state.local_angvel,
         revolute_rate=state.revolute_rate,
     )
 
 
-def _pose_block(x: AmpInputs, h: np.ndarray, layout: AmpLayout, local_root: bool) -> np.ndarray:
-    lead = x.root_height.shape
-    out = np.zeros(lead + (POSE_BLOCK,))
-    root_rot = heading_matrix(h) @ x.root_rot if local_root else x.root_rot
+def _pose_block(x: AmpInputs, ht: np.ndarray, layout: AmpLayout, local_root: bool) -> np.ndarray:
+    """ht = H_tᵀ (..., 3, 3), so that v @ ht = H_t·v for row vectors."""
+    lead = np.shape(x.root_height)
+    out = np.empty(lead + (POSE_BLOCK,))
+    root_rot = np.swapaxes(ht, -1, -2) @ x.root_rot if local_root else x.root_rot
     out[..., 0] = x.root_height
     out[..., 1:4] = root_rot[..., :, 1]
     out[..., 4:7] = root_rot[..., :, 0]
     sph = x.local_rot[..., layout.spherical, :, :]
-    out[..., layout.pose_sph] = np.concatenate([sph[..., :, 1], sph[..., :, 0]], axis=-1)
+    out[..., layout.pose_sph_normal] = sph[..., :, 1]
+    out[..., layout.pose_sph_tangent] = sph[..., :, 0]
     out[..., layout.pose_rev] = x.revolute_angle
-    ee = heading_rotate(x.end_effectors, h[..., None])
-    out[..., layout.pose_ee] = ee.reshape(lead + (-1,))
+    out[..., layout.pose_ee] = (x.end_effectors @ ht).reshape(lead + (-1,))
     return out
 
 
-def _vel_block(x: AmpInputs, h: np.ndarray, layout: AmpLayout, local_root: bool) -> np.ndarray:
-    lead = x.root_height.shape
+def _vel_block(x: AmpInputs, ht: np.ndarray, layout: AmpLayout, local_root: bool) -> np.ndarray:
+    lead = np.shape(x.root_height)
     out = np.zeros(lead + (VEL_BLOCK,))
     if local_root:
-        out[..., 0:3] = heading_rotate(x.root_vel, h)
-        out[..., 3:6] = heading_rotate(x.root_angvel, h)
+        out[..., 0:3] = (x.root_vel[..., None, :] @ ht)[..., 0, :]
+        out[..., 3:6] = (x.root_angvel[..., None, :] @ ht)[..., 0, :]
     else:
         out[..., 0:3] = x.root_vel
         out[..., 3:6] = x.root_angvel
@@ -134,13 +136,13 @@ def amp_transition_features(
     current: AmpInputs, previous: AmpInputs, layout: AmpLayout, local_root: bool = False
 ) -> np.ndarray:
     """(..., 226): [pose(t), pose(t−1), vel(t), vel(t−1)], all in the heading frame of t."""
-    h = np.asarray(heading(current.root_rot))
+    ht = np.swapaxes(heading_matrix(heading(current.root_rot)), -1, -2)
     return np.concatenate(
         [
-            _pose_block(current, h, layout, local_root),
-            _pose_block(previous, h, layout, local_root),
-            _vel_block(current, h, layout, local_root),
-            _vel_block(previous, h, layout, local_root),
+            _pose_block(current, ht, layout, local_root),
+            _pose_block(previous, ht, layout, local_root),
+            _vel_block(current, ht, layout, local_root),
+            _vel_block(previous, ht, layout, local_root),
         ],
         axis=-1,
     )
@@ -188,20 +190,8 @@ def amp_inputs_from_observations(obs: np.ndarray, layout: AmpLayout, phase: bool
     angvel = o["angvel"].copy()
     angvel[..., 1:, :] = heading_rotate(angvel[..., 1:, :], -h[..., None])
     pos = heading_rotate(o["pos"], -h[..., None])  # body centre − root joint, world
-    state_like = CharacterState(
-        joint_pos=np.zeros_like(pos),
-        body_pos=pos,
-        body_rot=world_rot,
-        body_vel=o["vel"],
-        body_angvel=angvel,
-        root_vel=o["vel"][..., 0, :] - np.cross(angvel[..., 0, :], pos[..., 0, :]),
-        revolute_angle=np.zeros(h.shape + (len(layout.revolute),)),
-        revolute_rate=np.zeros(h.shape + (len(layout.revolute),)),
-        com_pos=np.zeros(h.shape + (3,)),
-        com_vel=np.zeros(h.shape + (3,)),
-    )
-    local_rot = local_rotations(state_like, layout.parents)
-    local_w = local_angular_velocities(state_like, layout.parents)
+    local_rot = local_rotations(world_rot, layout.parents)
+    local_w = local_angular_velocities(world_rot, angvel, layout.parents)
     rev_rot = local_rot[..., layout.revolute, :, :]
     return AmpInputs(
         root_height=o["root_height"],
@@ -209,7 +199,7 @@ def amp_inputs_from_observations(obs: np.ndarray, layout: AmpLayout, phase: bool
         local_rot=local_rot,
         revolute_angle=np.arctan2(rev_rot[..., 1, 0], rev_rot[..., 0, 0]),
         end_effectors=pos[..., layout.end_effectors, :],
-        root_vel=state_like.root_vel,
+        root_vel=o["vel"][..., 0, :] - np.cross(angvel[..., 0, :], pos[..., 0, :]),
         root_angvel=angvel[..., 0, :],
         local_angvel=local_w,
         revolute_rate=local_w[..., layout.revolute, 2],

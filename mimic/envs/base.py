@@ -22,16 +22,17 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
-from mimic.characters import load_character
 from mimic.characters.mjcf import TIMESTEP
 from mimic.envs import termination
 from mimic.envs.action import ActionMap
 from mimic.envs.amp_features import AmpLayout, amp_inputs_from_state, amp_transition_features
 from mimic.envs.character_state import CharacterState, MujocoStateReader
+from mimic.envs.model import build_env_model
 from mimic.envs.observation import observation_bounds, policy_observation
 from mimic.envs.reference import ReferenceTrack
 from mimic.envs.rendering import EnvRenderer, HumanViewer
 from mimic.envs.reset_options import ResetOptions, perturb, start_time
+from mimic.envs.state_map import StateMap
 from mimic.eval import buffer_size, episode_metrics, pose_sample
 from mimic.motion import Motion, load_motion, motion_path
 from mimic.render import RenderSettings
@@ -119,25 +120,25 @@ class HumanoidEnv(gym.Env, EzPickle):
             {**self.default_reset, **(reset_options or {})}
         )
 
-        self.character = load_character(self.motion.skeleton.name, timestep=self.timestep)
+        skeleton = self.motion.skeleton
+        names = fall_bodies
+        if names is None:
+            names = termination.default_fall_bodies(skeleton, self.motion.name)
+        self.fall_bodies = termination.resolve_fall_bodies(skeleton, names)
+        built = build_env_model(skeleton.name, self.timestep, self.fall_bodies)
+        self.character = built.character
         sk = self.character.skeleton
-        if sk.pose_size != self.motion.poses.shape[1]:
-            raise ValueError(f"{self.motion.path}: clip does not fit character {sk.name}")
         self.model = self.character.model
         self.data = mujoco.MjData(self.model)
         m = self.model
-        self._ground = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ground")
-        termination.prepare_contacts(m, self._ground)
+        self._ground = built.ground_geom
         self._char_geoms = np.array([g for g in range(m.ngeom) if g != self._ground])
-        names = fall_bodies
-        if names is None:
-            names = termination.default_fall_bodies(sk, self.motion.name)
-        self.fall_bodies = termination.resolve_fall_bodies(sk, names)
-        body_ids = np.asarray(self.character.body_ids)
-        self._fall = termination.FallContacts(m, self._ground, body_ids[list(self.fall_bodies)])
+        # Fall-contact counts, a view that stays valid for the life of self.data.
+        self._fall_contacts = self.data.sensordata[built.fall_sensors]
         self._actuator_qpos = m.jnt_qposadr[m.actuator_trnid[:, 0]]
 
-        self._reader = MujocoStateReader(self.character)
+        self._reader = MujocoStateReader(self.character, built.velocity_sensors)
+        self._smap = StateMap(self.character)
         self._actions = ActionMap(sk)
         self._amp_layout = AmpLayout(sk)
         self.action_space = self._actions.space
@@ -195,8 +196,8 @@ class HumanoidEnv(gym.Env, EzPickle):
 
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        d.qpos[:] = self.character.pose_to_qpos(pose)
-        d.qvel[:] = self.character.velocity_to_qvel(pose, vel)
+        d.qpos[:] = self._smap.qpos(pose)
+        d.qvel[:] = self._smap.qvel(d.qpos, pose, vel)
         d.ctrl[:] = d.qpos[self._actuator_qpos]  # hold the start pose until the first action
         mujoco.mj_kinematics(m, d)
         low = termination.lowest_point(m, d, self._char_geoms)
@@ -238,18 +239,21 @@ class HumanoidEnv(gym.Env, EzPickle):
             pose, vel = self._ref.pose_velocity(self._k)
             pose = pose.copy()
             pose[:3] += self._offset
-            d.qpos[:] = self.character.pose_to_qpos(pose)
-            d.qvel[:] = self.character.velocity_to_qvel(pose, vel)
+            d.qpos[:] = self._smap.qpos(pose)
+            d.qvel[:] = self._smap.qvel(d.qpos, pose, vel)
             mujoco.mj_forward(m, d)
-            fallen = self._fall.touching(d)
+            fallen = bool(self._fall_contacts.any())
         else:
             d.ctrl[:] = self._actions.hinge_targets(action)
+            contacts = self._fall_contacts
             for _ in range(self.substeps):
                 mujoco.mj_step(m, d)
-                fallen = fallen or self._fall.touching(d)
+                fallen = fallen or bool(contacts.any())
+            # mj_step leaves kinematics of the state it started from; bring them up to date.
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
             mujoco.mj_comVel(m, d)
+            mujoco.mj_sensorVel(m, d)
         state = self._reader.read(d)
         self._state = state
         valid = self._is_valid(state)
@@ -293,7 +297,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
             return False  # MuJoCo reset the state after a diverging step
         peak = max(np.abs(state.body_vel).max(), np.abs(state.body_angvel).max())
-        return bool(np.isfinite(peak) and peak <= termination.VELOCITY_LIMIT)
+        return bool(peak <= termination.VELOCITY_LIMIT)  # False for NaN as well
 
     def _amp_obs(self, state: CharacterState) -> np.ndarray:
         cur = amp_inputs_from_state(state, self._amp_layout)
@@ -307,7 +311,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         if self.goal_size:
             obs = np.concatenate([obs, self._goal()])
         space = self.observation_space
-        return np.clip(obs.astype(np.float32), space.low, space.high)
+        return np.minimum(np.maximum(obs.astype(np.float32), space.low), space.high)
 
     @property
     def time(self) -> float:
@@ -316,7 +320,7 @@ class HumanoidEnv(gym.Env, EzPickle):
 
     @property
     def phase(self) -> float:
-        return float(self.motion.phase(self.time))
+        return self._ref.phase(self._k)
 
     def _base_info(self, valid: bool, fallen: bool, amp_obs: np.ndarray) -> dict[str, Any]:
         return {
@@ -335,7 +339,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         pose, _ = self._ref.pose_velocity(self._k)
         pose = pose.copy()
         pose[:3] += self._offset
-        return self.character.pose_to_qpos(pose)
+        return self._smap.qpos(pose)
 
     # -- rendering ---------------------------------------------------------------------------
 

@@ -11,7 +11,7 @@ import numpy as np
 from gymnasium.utils import EzPickle
 
 from mimic.envs.base import HumanoidEnv
-from mimic.envs.character_state import CharacterState, parent_indices
+from mimic.envs.character_state import CharacterState
 from mimic.envs.reward import check_weights, imitation_errors, imitation_reward
 
 
@@ -26,13 +26,10 @@ class HumanoidImitateEnv(HumanoidEnv):
         self.reward_weights = check_weights(reward_weights)
         sk = self.character.skeleton
         self._joint_weights = sk.joint_weights()
-        self._parents = parent_indices(sk)
         self._end_effectors = np.array(sk.end_effectors)
 
     def _reward(self, state, ref: CharacterState, fallen, amp_obs, task):
-        errors = imitation_errors(
-            state, ref, self._joint_weights, self._parents, self._end_effectors
-        )
+        errors = imitation_errors(state, ref, self._joint_weights, self._end_effectors)
         total, terms = imitation_reward(errors, self.reward_weights)
         info = {f"reward_{k}": v for k, v in terms.items()}
         return (0.0 if fallen else total), info

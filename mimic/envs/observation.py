@@ -9,7 +9,7 @@ rotation and velocities stay in the world frame. Ground is the plane y = 0.
 
 import numpy as np
 
-from mimic.envs.character_state import CharacterState, heading, heading_rotate
+from mimic.envs.character_state import CharacterState, heading, heading_matrix
 
 NUM_BODIES = 15
 POSE_SIZE = 1 + 9 * NUM_BODIES  # 136
@@ -44,30 +44,33 @@ def observation_bounds(phase: bool) -> tuple[np.ndarray, np.ndarray]:
 def policy_observation(
     state: CharacterState, phase: float | None = None, world_root: bool = True
 ) -> np.ndarray:
-    """(226,) or (227,) with phase first; float64."""
-    h = heading(state.root_rot)
+    """(226,), or (227,) with the phase first, of one state; float64."""
+    ht = heading_matrix(heading(state.root_rot)).T  # v @ Hᵀ = H·v
     rot = state.body_rot  # (J, 3, 3); column k = local axis k in the world
-    # One heading rotation over everything that is H-rotated: positions, the two axes of
-    # every body, linear and angular velocities.
-    stack = np.concatenate(
-        [
-            state.body_pos - state.root_pos,
-            rot[:, :, 1],
-            rot[:, :, 0],
-            state.body_vel,
-            state.body_angvel,
-        ]
-    )
-    local = heading_rotate(stack, h).reshape(5, NUM_BODIES, 3)
+    # One heading rotation for everything H-rotated: positions, the y and x axes of every
+    # body, linear and angular velocities -> (5, J, 3).
+    local = (
+        np.concatenate(
+            [
+                state.body_pos - state.root_pos,
+                rot[:, :, 1],
+                rot[:, :, 0],
+                state.body_vel,
+                state.body_angvel,
+            ]
+        )
+        @ ht
+    ).reshape(5, NUM_BODIES, 3)
     if world_root:
-        local[1, 0], local[2, 0] = rot[0, :, 1], rot[0, :, 0]
-        local[3, 0], local[4, 0] = state.body_vel[0], state.body_angvel[0]
-    pose = np.concatenate([local[0], local[1], local[2]], axis=-1).ravel()
-    vel = np.concatenate([local[3], local[4]], axis=-1).ravel()
-    parts = [[state.root_pos[1]], pose, vel]
-    if phase is not None:
-        parts.insert(0, [phase])
-    return np.concatenate(parts)
+        local[1:, 0] = rot[0, :, 1], rot[0, :, 0], state.body_vel[0], state.body_angvel[0]
+    start = int(phase is not None)
+    out = np.empty(SIZE + start)
+    if start:
+        out[0] = phase
+    out[start] = state.root_pos[1]
+    out[start + 1 : start + POSE_SIZE] = local[:3].transpose(1, 0, 2).ravel()  # pos, n, t
+    out[start + POSE_SIZE :] = local[3:].transpose(1, 0, 2).ravel()  # vel, angvel
+    return out
 
 
 def unpack_observation(obs: np.ndarray, phase: bool) -> dict[str, np.ndarray]:

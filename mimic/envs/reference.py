@@ -1,9 +1,12 @@
 """The reference (kinematic) character along an episode.
 
 Control step k of an episode that started at reference time t0 looks at the clip at
-t_k = t0 + k·dt, turned by the episode's origin heading. States are computed by clip forward
-kinematics in batches of CHUNK steps, so the per-step cost is a lookup.
+t_k = t0 + k·dt, turned by the episode's origin heading. States come from clip forward
+kinematics in batches of steps whose size doubles from FIRST_CHUNK to MAX_CHUNK: a batch
+costs about the same for 8 steps as for 64, and early training episodes are short.
 """
+
+import math
 
 import numpy as np
 
@@ -11,7 +14,8 @@ from mimic.envs.character_state import CharacterState, state_from_clip
 from mimic.envs.reset_options import heading_rotation
 from mimic.motion import Motion
 
-CHUNK = 32
+FIRST_CHUNK = 8
+MAX_CHUNK = 64
 
 
 class ReferenceTrack:
@@ -20,33 +24,44 @@ class ReferenceTrack:
         self.dt = dt
         self.t0 = t0
         self.heading_angle = heading_angle
-        self._chunks: dict[int, tuple[np.ndarray, np.ndarray, CharacterState]] = {}
+        self._start, self._end, self._size = 0, 0, FIRST_CHUNK // 2
+        self._compute(-1)  # the step before the start (the AMP features' previous state)
 
     def time(self, k: int) -> float:
         return self.t0 + k * self.dt
 
-    def _chunk(self, k: int) -> tuple[tuple[np.ndarray, np.ndarray, CharacterState], int]:
-        c = (k + 1) // CHUNK  # step −1 (the one before the start) lies in chunk 0
-        if c not in self._chunks:
-            steps = np.arange(c * CHUNK - 1, (c + 1) * CHUNK - 1)
-            t = self.t0 + steps * self.dt
-            pose, vel = self.motion.sample_pose(t), self.motion.sample_velocity(t)
-            if self.heading_angle:
-                pose, vel = heading_rotation(pose, vel, self.heading_angle)
-            self._chunks = {key: v for key, v in self._chunks.items() if key >= c - 1}
-            self._chunks[c] = (pose, vel, state_from_clip(self.motion.skeleton, pose, vel))
-        return self._chunks[c], (k + 1) % CHUNK
+    def _compute(self, start: int) -> None:
+        self._size = min(2 * self._size, MAX_CHUNK)
+        steps = np.arange(start, start + self._size)
+        t = self.t0 + steps * self.dt
+        pose, vel = self.motion.sample_pose(t), self.motion.sample_velocity(t)
+        if self.heading_angle:
+            pose, vel = heading_rotation(pose, vel, self.heading_angle)
+        self._pose, self._vel = pose, vel
+        self._states = state_from_clip(self.motion.skeleton, pose, vel)
+        self._start, self._end = start, start + self._size
+
+    def _index(self, k: int) -> int:
+        if not self._start <= k < self._end:
+            self._compute(k if k < self._start or k > self._end else self._end)
+        return k - self._start
 
     def pose_velocity(self, k: int) -> tuple[np.ndarray, np.ndarray]:
-        (pose, vel, _), i = self._chunk(k)
-        return pose[i], vel[i]
+        i = self._index(k)
+        return self._pose[i], self._vel[i]
 
     def state(self, k: int) -> CharacterState:
-        (_, _, state), i = self._chunk(k)
-        return state.take(i)
+        return self._states.take(self._index(k))
 
     def cycle(self, k: int) -> int:
         """Completed cycles of a wrap clip at step k (0 for acyclic clips)."""
         if not self.motion.is_cyclic:
             return 0
-        return int(np.floor(self.time(k) / self.motion.duration))
+        return math.floor(self.time(k) / self.motion.duration)
+
+    def phase(self, k: int) -> float:
+        """Fraction of the cycle (acyclic: of the clip, clamped) at step k."""
+        t, length = self.time(k), self.motion.duration
+        if self.motion.is_cyclic:
+            return (t - math.floor(t / length) * length) / length
+        return min(max(t, 0.0), length) / length

@@ -12,17 +12,12 @@ Imitation, simulated character 0 against reference 1 at the same time:
 w_j = DiffWeight_j/ΣDiffWeight; θ = angle of the relative rotation; world frame velocities.
 """
 
+import math
 from collections.abc import Mapping
 
 import numpy as np
 
-from mimic.envs.character_state import (
-    CharacterState,
-    heading,
-    heading_rotate,
-    local_angular_velocities,
-    local_rotations,
-)
+from mimic.envs.character_state import CharacterState, heading, heading_matrix
 
 IMITATION_WEIGHTS = {"pose": 0.5, "velocity": 0.05, "end_effector": 0.15, "root": 0.2, "com": 0.1}
 IMITATION_SCALES = {"pose": 2.0, "velocity": 0.1, "end_effector": 10.0, "root": 5.0, "com": 1.0}
@@ -45,16 +40,15 @@ def check_weights(weights: Mapping[str, float] | None) -> dict[str, float]:
 
 def rotation_angle_sq(r0: np.ndarray, r1: np.ndarray) -> np.ndarray:
     """θ² of R0ᵀ·R1 for rotation matrices (..., 3, 3): cos θ = (tr(R0ᵀR1) − 1)/2."""
-    cos = 0.5 * (np.sum(r0 * r1, axis=(-2, -1)) - 1.0)
+    cos = 0.5 * (np.einsum("...ij,...ij->...", r0, r1) - 1.0)
     return np.arccos(np.clip(cos, -1.0, 1.0)) ** 2
 
 
 def end_effector_features(state: CharacterState, end_effectors: np.ndarray) -> np.ndarray:
-    """p̂_e (E, 3): joint origin relative to the root in the heading frame, y = height."""
+    """p̂_e (..., E, 3): joint origin relative to the root in the heading frame, y = height."""
     p = state.joint_pos[..., end_effectors, :]
-    rel = heading_rotate(
-        p - state.root_pos[..., None, :], np.asarray(heading(state.root_rot))[..., None]
-    )
+    ht = np.swapaxes(heading_matrix(heading(state.root_rot)), -1, -2)
+    rel = (p - state.root_pos[..., None, :]) @ ht
     rel[..., 1] = p[..., 1]
     return rel
 
@@ -63,27 +57,27 @@ def imitation_errors(
     sim: CharacterState,
     ref: CharacterState,
     joint_weights: np.ndarray,
-    parents: np.ndarray,
     end_effectors: np.ndarray,
 ) -> dict[str, float]:
     """The five error terms E_k of the imitation reward."""
     w_root, w = joint_weights[0], joint_weights[1:]
-    root_sq = rotation_angle_sq(sim.root_rot, ref.root_rot)
-    local_sq = rotation_angle_sq(local_rotations(sim, parents), local_rotations(ref, parents))
-    d_angvel_root = np.sum((sim.body_angvel[0] - ref.body_angvel[0]) ** 2)
-    d_local = local_angular_velocities(sim, parents) - local_angular_velocities(ref, parents)
-    d_ee = end_effector_features(sim, end_effectors) - end_effector_features(ref, end_effectors)
+    root_sq = float(rotation_angle_sq(sim.root_rot, ref.root_rot))
+    local_sq = rotation_angle_sq(sim.local_rot, ref.local_rot)
+    d_root_w = sim.body_angvel[0] - ref.body_angvel[0]
+    d_root_w_sq = float(d_root_w @ d_root_w)
+    d_local = (sim.local_angvel - ref.local_angvel).ravel()
+    d_ee = (
+        end_effector_features(sim, end_effectors) - end_effector_features(ref, end_effectors)
+    ).ravel()
+    d_pos = sim.root_pos - ref.root_pos
+    d_vel = sim.root_vel - ref.root_vel
+    d_com = sim.com_vel - ref.com_vel
     return {
         "pose": float(w_root * root_sq + w @ local_sq),
-        "velocity": float(w_root * d_angvel_root + w @ np.sum(d_local**2, axis=-1)),
-        "end_effector": float(np.sum(d_ee**2)),
-        "root": float(
-            np.sum((sim.root_pos - ref.root_pos) ** 2)
-            + 0.1 * root_sq
-            + 0.01 * np.sum((sim.root_vel - ref.root_vel) ** 2)
-            + 0.001 * d_angvel_root
-        ),
-        "com": float(np.sum((sim.com_vel - ref.com_vel) ** 2)),
+        "velocity": float(w_root * d_root_w_sq + np.repeat(w, 3) @ (d_local * d_local)),
+        "end_effector": float(d_ee @ d_ee),
+        "root": float(d_pos @ d_pos + 0.1 * root_sq + 0.01 * (d_vel @ d_vel) + 0.001 * d_root_w_sq),
+        "com": float(d_com @ d_com),
     }
 
 
@@ -91,7 +85,7 @@ def imitation_reward(
     errors: Mapping[str, float], weights: Mapping[str, float]
 ) -> tuple[float, dict[str, float]]:
     """(r, per-term rewards exp(−s_k·E_k))."""
-    terms = {k: float(np.exp(-IMITATION_SCALES[k] * errors[k])) for k in IMITATION_SCALES}
+    terms = {k: math.exp(-IMITATION_SCALES[k] * errors[k]) for k in IMITATION_SCALES}
     total = sum(weights[k] * terms[k] for k in terms) / sum(weights.values())
     return total, terms
 

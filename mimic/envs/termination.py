@@ -1,9 +1,6 @@
-"""Termination rules (spec §6): ground contact of a fall body, runaway velocities, and the
-ground-penetration fix at reset.
-
-A contact counts when its distance is within 1 mm (DeepMimic's ContactManager). The ground
-geom gets margin = gap = 1 mm: MuJoCo then reports pairs closer than 1 mm but only those that
-actually penetrate enter the solver, so the physics is unchanged.
+"""Termination rules (spec §6): which bodies may not touch the ground, runaway velocities,
+and the ground-penetration fix at reset. A contact counts when its distance is within 1 mm
+(DeepMimic's ContactManager); model.py makes MuJoCo report those.
 """
 
 from collections.abc import Iterable
@@ -62,31 +59,6 @@ def resolve_fall_bodies(skeleton: Skeleton, bodies: Iterable[str | int]) -> tupl
                 f"fall body must be a body name or an id in 0..{len(names) - 1}, got {b!r}"
             )
     return tuple(sorted(set(out)))
-
-
-def prepare_contacts(model: mujoco.MjModel, ground_geom: int) -> None:
-    model.geom_margin[ground_geom] = CONTACT_DISTANCE
-    model.geom_gap[ground_geom] = CONTACT_DISTANCE
-
-
-class FallContacts:
-    """Is any listed body within CONTACT_DISTANCE of the ground in the current contact list?"""
-
-    def __init__(self, model: mujoco.MjModel, ground_geom: int, fall_body_ids: Iterable[int]):
-        fall = np.zeros(model.ngeom, dtype=bool)
-        fall_bodies = set(int(b) for b in fall_body_ids)
-        fall[[g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in fall_bodies]] = True
-        self._pair = np.zeros((model.ngeom, model.ngeom), dtype=bool)
-        self._pair[ground_geom, fall] = True
-        self._pair[fall, ground_geom] = True
-        self.enabled = bool(fall.any())
-
-    def touching(self, data: mujoco.MjData) -> bool:
-        n = data.ncon
-        if not n or not self.enabled:
-            return False
-        g = data.contact.geom[:n]
-        return bool(self._pair[g[:, 0], g[:, 1]].any())
 
 
 def lowest_point(model: mujoco.MjModel, data: mujoco.MjData, geoms: np.ndarray) -> float:
