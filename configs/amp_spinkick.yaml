@@ -12,7 +12,7 @@ algo:
   lam: 0.95
   epochs: 1
   minibatch_size: 256
-  actor_lr: 1.0e-4
+  actor_lr: 2.0e-5
   critic_lr: 1.0e-3
   actor_weight_decay: 5.0e-4
   advantage_clip: 4.0
@@ -20,7 +20,7 @@ algo:
   reward_range: [0.0, 2.0]
   disc:
     hidden: [1024, 512]
-    lr: 5.0e-5
+    lr: 2.0e-5
     batch_size: 256
     steps_per_batch: 2
     weight_decay: 5.0e-4

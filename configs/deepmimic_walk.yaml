@@ -13,7 +13,7 @@ algo:
   clip_ratio: 0.2
   epochs: 1
   minibatch_size: 256
-  actor_lr: 1.0e-4
+  actor_lr: 2.0e-5
   critic_lr: 1.0e-3
   actor_weight_decay: 5.0e-4
   advantage_clip: 4.0

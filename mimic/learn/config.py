@@ -123,7 +123,7 @@ class PPOConfig(_Strict):
     clip_ratio: float = Field(0.2, gt=0, lt=1, description="PPO ratio clip ε")
     epochs: int = Field(1, ge=1)
     minibatch_size: int = Field(256, ge=1)
-    actor_lr: float = Field(5e-5, gt=0, description="Adam (DeepMimic: SGD+momentum 2e-6)")
+    actor_lr: float = Field(2e-5, gt=0, description="Adam (DeepMimic: SGD+momentum 2e-6)")
     critic_lr: float = Field(1e-3, gt=0, description="Adam (DeepMimic: SGD+momentum 5e-4)")
     actor_weight_decay: float = Field(5e-4, ge=0, description="½‖W‖², weights only")
     critic_weight_decay: float = Field(0.0, ge=0)
@@ -159,7 +159,7 @@ class TRPOConfig(_Strict):
 
 class DiscriminatorConfig(_Strict):
     hidden: list[int] = Field([1024, 512], min_length=1)
-    lr: float = Field(1e-4, gt=0, description="Adam (AMP: SGD+momentum 1e-5)")
+    lr: float = Field(2e-5, gt=0, description="Adam (AMP: SGD+momentum 1e-5)")
     batch_size: int = Field(256, ge=1, description="expert and agent samples per step")
     steps_per_batch: float = Field(
         2.0, gt=0, description="ceil(this × samples/iter / batch_size) steps per iteration"

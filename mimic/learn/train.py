@@ -1,7 +1,7 @@
 """The training run loop: rollouts, learner updates, metrics, checkpoints, exact resume.
 
 Per iteration k: collect `samples_per_iter` samples with the current policy, update the
-observation normaliser, update the learner, append one metrics row with step k, and every
+learner, then the observation normaliser, append one metrics row with step k, and every
 `checkpoint_every` iterations (and at the end, or when asked to stop) save everything the
 next iteration depends on. Resuming from the checkpoint of iteration k continues at k+1 and,
 on CPU with a fixed seed, writes the rows an uninterrupted run would have written.
@@ -167,8 +167,10 @@ class Trainer:
             cfg.rollout.max_episode_steps_cap,
         )
         collect_s = time.monotonic() - t0
-        self.policy.obs_norm.update(torch.as_tensor(batch.obs, device=self.device))
         metrics = self.learner.update(batch, self.generator)
+        # after the update, as DeepMimic does: the update sees the normaliser the samples
+        # were drawn with (a changed one would shift every old action's log-probability)
+        self.policy.obs_norm.update(torch.as_tensor(batch.obs, device=self.device))
         self._sync_actor()
         self.samples += len(batch)
         self.iteration += 1
