@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install run test lint bench
+.PHONY: install run test lint bench frontend
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -14,8 +14,16 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-run: install
-	$(BIN)/mimic motion render walk -o out/walk.mp4 --seconds 5
+# The dashboard: TypeScript compiled by tsc into frontend/dist, which the API serves.
+FRONTEND_DIST := frontend/dist/index.html
+$(FRONTEND_DIST): frontend/package-lock.json frontend/tsconfig.json frontend/build.mjs $(wildcard frontend/src/*.ts frontend/public/*)
+	cd frontend && npm ci --no-audit --no-fund --loglevel=error && npm run --silent build
+
+frontend: $(FRONTEND_DIST)
+
+# The service on embedded defaults (SQLite, no broker server) at http://127.0.0.1:8000/
+run: install frontend
+	$(BIN)/mimiclab serve
 
 test: install
 	$(BIN)/python -m pytest
