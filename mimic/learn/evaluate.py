@@ -3,7 +3,7 @@
 Per episode: return and length, and where the env reports them in `info` (MimicLab's
 imitation envs do), the spec §12 metrics — the DTW cost between the simulated and the
 reference joint positions, and the mean per-step pose error. Optionally the first episode
-is rendered to an MP4.
+is rendered to an MP4 with a PNG poster (its frame at 1 s) beside it.
 """
 
 import json
@@ -11,6 +11,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+import imageio
 import numpy as np
 import torch
 
@@ -61,6 +62,8 @@ def evaluate_policy(
                 done = terminated or truncated
                 if video and ep == 0 and length <= video_seconds * _control_hz(env):
                     writer = _write_frame(writer, env, video)
+                    if length == round(_control_hz(env)) or done:  # the frame at 1 s
+                        imageio.imwrite(Path(video).with_suffix(".png"), writer.last)
             row = {"return": total, "length": float(length), "terminated": float(terminated)}
             row.update({k: float(info[k]) for k in EPISODE_METRICS if k in info})
             per_episode.append(row)
@@ -74,6 +77,7 @@ def evaluate_policy(
     record["num_episodes"] = episodes
     if video:
         record["video"] = str(video)
+        record["poster"] = str(Path(video).with_suffix(".png"))
     return record
 
 
@@ -91,6 +95,7 @@ def _write_frame(writer, env, path):
         writer = Mp4Writer(path, w - w % 2, h - h % 2, fps=_control_hz(env))
     frame = frame[: writer.size[1], : writer.size[0]]
     writer.write(frame)
+    writer.last = frame
     return writer
 
 
@@ -129,6 +134,9 @@ def load_policy(source: str | os.PathLike):
     cfg = TrainConfig.model_validate(state["config"])
     obs_dim, act_dim, action_map = probe_env(cfg.env.id, cfg.env.kwargs, cfg.env.action_scaling)
     _, policy = build_policy(cfg, obs_dim, act_dim, action_map)
-    policy.load_state_dict(state["networks"]["policy"])
+    try:
+        policy.load_state_dict(state["networks"]["policy"])
+    except RuntimeError as e:  # e.g. written by an older build with other buffers
+        raise CheckpointError(f"{path}: its policy does not fit this build: {e}") from None
     policy.eval()
     return cfg, policy, path

@@ -133,7 +133,10 @@ class Trainer:
                 )
         nets = self.learner.networks()
         for name, module in nets.items():
-            module.load_state_dict(state["networks"][name])
+            try:
+                module.load_state_dict(state["networks"][name])
+            except (KeyError, RuntimeError) as e:
+                raise CheckpointError(f"{path}: its {name} does not fit this run: {e}") from None
         self._sync_actor()
         self.learner.load_optimiser_states(state["optimisers"])
         self.learner.load_extra_state(state["learner"])

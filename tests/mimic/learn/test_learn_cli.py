@@ -102,3 +102,30 @@ def test_config_schemas_import_without_torch_or_mujoco():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     for model in ("PPOConfig", "TRPOConfig", "AMPConfig", "GAILConfig", "BCConfig"):
         assert model in out.stdout
+
+
+def test_evaluate_job_writes_its_record_and_clip(tmp_path):
+    train_dir = tmp_path / "train"
+    assert main(["train", SMOKE_PPO, "--out", str(train_dir), "--quiet"]) == 0
+    job = RunDir(tmp_path / "eval_job")
+    job.write_job(
+        "evaluate",
+        {"source": str(train_dir), "episodes": 2, "video": True, "video_seconds": 1.0},
+    )
+    assert main(["job", "run", str(job.path)]) == 0
+    record = json.loads((job.path / "eval" / "eval.json").read_text())
+    assert record["num_episodes"] == 2 and record["checkpoint"].endswith("ckpt_00000002.pt")
+    clip = job.path / "clips" / "eval.mp4"
+    assert clip.stat().st_size > 1000 and clip.with_suffix(".png").exists()
+    assert job.read_result()["return"]["mean"] == record["return"]["mean"]
+    # a job on a missing source fails with the reason and no result
+    bad = RunDir(tmp_path / "bad_job")
+    bad.write_job("evaluate", {"source": str(tmp_path / "nothing")})
+    proc = subprocess.run(
+        [sys.executable, "-m", "mimic.cli", "job", "run", str(bad.path)],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode not in (0, 2, 3)
+    assert "neither a run directory nor a checkpoint file" in proc.stderr
+    assert bad.read_result() is None
