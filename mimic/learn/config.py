@@ -16,7 +16,6 @@ deliberate deviation is written next to its field:
   directly ("none"). The bound loss keeps the mean inside the policy's bounds either way.
 """
 
-import math
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -240,7 +239,3 @@ class EvaluateConfig(_Strict):
     video_seconds: float = Field(10.0, gt=0, le=120)
     name: str = Field("eval", pattern=r"^[A-Za-z0-9_.-]+$", description="record/clip name")
 
-
-def discount_horizon(gamma: float) -> float:
-    """1/(1-γ): the scale of discounted returns, used for value-target clipping."""
-    return 1.0 / (1.0 - gamma) if gamma < 1 else math.inf
