@@ -76,10 +76,11 @@ def expmap_to_xyz(v: np.ndarray) -> np.ndarray:
     theta = np.sqrt(np.einsum("...i,...i->...", v, v))
     scale = np.minimum(1.0, TWO_PI / np.maximum(theta, 1e-12))  # |v| clipped to 2π
     v = v * scale[..., None]
-    theta = theta * scale
-    # A = sin θ/θ = sinc(θ/π), B = (1 − cos θ)/θ² = ½·sinc(θ/2π)²: both smooth at θ = 0.
-    a = np.sinc(theta / np.pi)
-    b = 0.5 * np.sinc(theta / TWO_PI) ** 2
+    # A = sin θ/θ, B = (1 − cos θ)/θ² = 2·sin²(θ/2)/θ²; at θ -> 0 the floor keeps A = 1 and
+    # B·K² vanishes (K = O(θ)), so no special case is needed.
+    t = np.maximum(theta * scale, 1e-12)
+    a = np.sin(t) / t
+    b = 2.0 * (np.sin(0.5 * t) / t) ** 2
     x, y, z = v[..., 0], v[..., 1], v[..., 2]
     # R = I + A·K + B·K², K = [v]×; only the entries the decomposition needs.
     r00 = 1.0 - b * (y * y + z * z)

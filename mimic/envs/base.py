@@ -25,7 +25,7 @@ from gymnasium.utils import EzPickle
 from mimic.characters.mjcf import TIMESTEP
 from mimic.envs import termination
 from mimic.envs.action import ActionMap
-from mimic.envs.amp_features import AmpLayout, amp_inputs_from_state, amp_transition_features
+from mimic.envs.amp_features import AmpFeatureStream, AmpLayout, amp_inputs_from_state
 from mimic.envs.character_state import CharacterState, MujocoStateReader
 from mimic.envs.model import build_env_model
 from mimic.envs.observation import observation_bounds, policy_observation
@@ -141,6 +141,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         self._smap = StateMap(self.character)
         self._actions = ActionMap(sk)
         self._amp_layout = AmpLayout(sk)
+        self._amp = AmpFeatureStream(self._amp_layout, self.local_root_amp)
         self.action_space = self._actions.space
         low, high = observation_bounds(self.phase_input)
         goal_low, goal_high = self.goal_bounds
@@ -210,12 +211,12 @@ class HumanoidEnv(gym.Env, EzPickle):
 
         self._k = 0
         self._cycle = self._ref.cycle(0)
-        self._prev_amp = amp_inputs_from_state(
-            self._ref.state(-1).translated(self._offset), self._amp_layout
-        )
+        before = self._ref.state(-1).translated(self._offset)
+        self._amp.start(amp_inputs_from_state(before, self._amp_layout), before.heading_t)
         ref = self._ref.state(0).translated(self._offset)
-        self._sim_samples = [pose_sample(self._state.joint_pos)]
-        self._ref_samples = [pose_sample(ref.joint_pos)]
+        # joint positions of every step, for the episode's DTW metrics
+        self._sim_joints = [self._state.joint_pos]
+        self._ref_joints = [ref.joint_pos]
         self._reset_task()
         amp_obs = self._amp_obs(self._state)
         info = self._base_info(True, False, amp_obs)
@@ -277,14 +278,16 @@ class HumanoidEnv(gym.Env, EzPickle):
         terminated = bool(fallen or not valid or clip_end)
         truncated = bool(self._k >= self.horizon_steps and not terminated)
 
-        self._sim_samples.append(pose_sample(state.joint_pos))
-        self._ref_samples.append(pose_sample(ref.joint_pos))
+        self._sim_joints.append(state.joint_pos)
+        self._ref_joints.append(ref.joint_pos)
         info = self._base_info(valid, fallen, amp_obs)
         info.update(terms)
         if (terminated or truncated) and self.episode_metrics:
             info.update(
                 episode_metrics(
-                    np.array(self._sim_samples), np.array(self._ref_samples), self._dtw_size
+                    pose_sample(np.array(self._sim_joints)),
+                    pose_sample(np.array(self._ref_joints)),
+                    self._dtw_size,
                 )
             )
         if self.render_mode == "human":
@@ -301,9 +304,7 @@ class HumanoidEnv(gym.Env, EzPickle):
 
     def _amp_obs(self, state: CharacterState) -> np.ndarray:
         cur = amp_inputs_from_state(state, self._amp_layout)
-        out = amp_transition_features(cur, self._prev_amp, self._amp_layout, self.local_root_amp)
-        self._prev_amp = cur
-        return out.astype(np.float32)
+        return self._amp.push(cur, state.heading_t).astype(np.float32)
 
     def _observation(self, state: CharacterState) -> np.ndarray:
         phase = self.phase if self.phase_input else None

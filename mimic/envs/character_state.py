@@ -13,6 +13,7 @@ H rotates about y by −heading, so H·d = x̂.
 
 import math
 from dataclasses import dataclass, fields
+from functools import cached_property
 
 import mujoco
 import numpy as np
@@ -48,6 +49,11 @@ class CharacterState:
         values[1] = self.body_pos + offset
         values[_FIELDS.index("com_pos")] = self.com_pos + offset
         return CharacterState(*values)
+
+    @cached_property
+    def heading_t(self) -> np.ndarray:
+        """Hᵀ (..., 3, 3) of this state's heading: v @ heading_t = H·v for row vectors."""
+        return np.swapaxes(heading_matrix(heading(self.root_rot)), -1, -2)
 
     @property
     def root_pos(self) -> np.ndarray:

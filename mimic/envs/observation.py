@@ -9,7 +9,7 @@ rotation and velocities stay in the world frame. Ground is the plane y = 0.
 
 import numpy as np
 
-from mimic.envs.character_state import CharacterState, heading, heading_matrix
+from mimic.envs.character_state import CharacterState
 
 NUM_BODIES = 15
 POSE_SIZE = 1 + 9 * NUM_BODIES  # 136
@@ -45,7 +45,7 @@ def policy_observation(
     state: CharacterState, phase: float | None = None, world_root: bool = True
 ) -> np.ndarray:
     """(226,), or (227,) with the phase first, of one state; float64."""
-    ht = heading_matrix(heading(state.root_rot)).T  # v @ Hᵀ = H·v
+    ht = state.heading_t  # v @ Hᵀ = H·v
     rot = state.body_rot  # (J, 3, 3); column k = local axis k in the world
     # One heading rotation for everything H-rotated: positions, the y and x axes of every
     # body, linear and angular velocities -> (5, J, 3).

@@ -17,7 +17,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from mimic.envs.character_state import CharacterState, heading, heading_matrix
+from mimic.envs.character_state import CharacterState
 
 IMITATION_WEIGHTS = {"pose": 0.5, "velocity": 0.05, "end_effector": 0.15, "root": 0.2, "com": 0.1}
 IMITATION_SCALES = {"pose": 2.0, "velocity": 0.1, "end_effector": 10.0, "root": 5.0, "com": 1.0}
@@ -41,14 +41,13 @@ def check_weights(weights: Mapping[str, float] | None) -> dict[str, float]:
 def rotation_angle_sq(r0: np.ndarray, r1: np.ndarray) -> np.ndarray:
     """θ² of R0ᵀ·R1 for rotation matrices (..., 3, 3): cos θ = (tr(R0ᵀR1) − 1)/2."""
     cos = 0.5 * (np.einsum("...ij,...ij->...", r0, r1) - 1.0)
-    return np.arccos(np.clip(cos, -1.0, 1.0)) ** 2
+    return np.arccos(np.minimum(np.maximum(cos, -1.0), 1.0)) ** 2
 
 
 def end_effector_features(state: CharacterState, end_effectors: np.ndarray) -> np.ndarray:
     """p̂_e (..., E, 3): joint origin relative to the root in the heading frame, y = height."""
     p = state.joint_pos[..., end_effectors, :]
-    ht = np.swapaxes(heading_matrix(heading(state.root_rot)), -1, -2)
-    rel = (p - state.root_pos[..., None, :]) @ ht
+    rel = (p - state.root_pos[..., None, :]) @ state.heading_t
     rel[..., 1] = p[..., 1]
     return rel
 

@@ -1,0 +1,147 @@
+"""Env throughput: mimic/HumanoidImitate-v0 against its physics bound and pybullet's DeepMimic.
+
+Prints, from one run on one machine, env steps per second of
+1. HumanoidImitate-v0 on the walk clip, uniform random actions, one process (resets included);
+2. the raw physics bound: MuJoCo's mj_step rate on the very states and controls of run 1,
+   divided by the substeps per env step (8);
+3. the same env in a 2-worker gymnasium AsyncVectorEnv;
+4. pybullet 3.2.7's DeepMimic walk env (30 Hz policy, 8 substeps of 1/240 s, random actions
+   within its action bounds), built directly because pybullet_envs/__init__ imports old gym;
+and the ratios the targets are stated in. Run: .venv/bin/python bench/env_throughput.py
+"""
+
+import argparse
+import os
+import sys
+import time
+import types
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import mimic.envs  # noqa: F401  (registers the ids)
+from mimic.envs import IMITATE_ID
+
+
+def imitate_single(steps: int, seed: int) -> tuple[float, list]:
+    env = gym.make(IMITATE_ID, motion="walk").unwrapped
+    env.reset(seed=seed)
+    env.action_space.seed(seed)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    recorded = []  # (qpos, qvel, ctrl) at the start of each step's physics, for the bound
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    elapsed = time.perf_counter() - t0
+    # Replay for the physics bound: the same distribution of states (one episode in each).
+    env.reset(seed=seed)
+    for a in actions:
+        recorded.append((env.data.qpos.copy(), env.data.qvel.copy(), env._actions.hinge_targets(a)))
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    return steps / elapsed, recorded, env
+
+
+def physics_bound(env, recorded: list) -> tuple[float, float]:
+    """mj_step/s over the recorded states, and the env steps/s it allows."""
+    m, d = env.model, mujoco.MjData(env.model)
+    total = 0.0
+    for qpos, qvel, ctrl in recorded:
+        d.qpos[:], d.qvel[:], d.ctrl[:] = qpos, qvel, ctrl
+        t0 = time.perf_counter()
+        mujoco.mj_step(m, d, nstep=env.substeps)
+        total += time.perf_counter() - t0
+    rate = len(recorded) * env.substeps / total
+    return rate, rate / env.substeps
+
+
+def imitate_vector(steps: int, workers: int, seed: int) -> float:
+    envs = gym.vector.AsyncVectorEnv(
+        [lambda: gym.make(IMITATE_ID, motion="walk") for _ in range(workers)],
+        autoreset_mode=gym.vector.AutoresetMode.NEXT_STEP,
+    )
+    envs.reset(seed=seed)
+    envs.action_space.seed(seed)
+    n = steps // workers
+    t0 = time.perf_counter()
+    for _ in range(n):
+        envs.step(envs.action_space.sample())
+    elapsed = time.perf_counter() - t0
+    envs.close()
+    return n * workers / elapsed
+
+
+def pybullet_walk(steps: int, seed: int) -> float:
+    # pybullet_envs/__init__.py imports the old gym: stand in a bare package module.
+    import importlib.util
+
+    import pybullet_data
+    from pybullet_utils.arg_parser import ArgParser
+
+    spec = importlib.util.find_spec("pybullet_envs")
+    pkg = types.ModuleType("pybullet_envs")
+    pkg.__path__ = list(spec.submodule_search_locations)
+    sys.modules["pybullet_envs"] = pkg
+    from pybullet_envs.deep_mimic.env.pybullet_deep_mimic_env import PyBulletDeepMimicEnv
+
+    args = ArgParser()
+    args.load_file(
+        os.path.join(pybullet_data.getDataPath(), "args", "run_humanoid3d_walk_args.txt")
+    )
+    stdout = sys.stdout
+    sys.stdout = open(os.devnull, "w")  # the env prints on every reset
+    try:
+        env = PyBulletDeepMimicEnv(args, enable_draw=False, time_step=1.0 / 240.0)
+        low = np.asarray(env.build_action_bound_min(-1))
+        high = np.asarray(env.build_action_bound_max(-1))
+        rng = np.random.default_rng(seed)
+        actions = rng.uniform(low, high, size=(steps, len(low)))
+        t0 = time.perf_counter()
+        for a in actions:  # the step of pybullet_envs' HumanoidDeepBulletEnv, 30 Hz policy
+            env.calc_reward(-1)
+            env.set_action(-1, a)
+            for _ in range(8):
+                env.update(1.0 / 240.0)
+            env.record_state(-1)
+            if env.is_episode_end():
+                env.reset()
+        elapsed = time.perf_counter() - t0
+    finally:
+        sys.stdout.close()
+        sys.stdout = stdout
+    return steps / elapsed
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=4000)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+
+    single, recorded, env = imitate_single(args.steps, args.seed)
+    step_rate, bound = physics_bound(env, recorded)
+    vector = imitate_vector(args.steps, 2, args.seed)
+    bullet = pybullet_walk(args.steps, args.seed)
+
+    rows = [
+        ("HumanoidImitate-v0, walk, random actions, 1 process", single),
+        (f"physics bound: mj_step {step_rate:,.0f}/s / {env.substeps} substeps", bound),
+        ("HumanoidImitate-v0, AsyncVectorEnv, 2 workers", vector),
+        ("pybullet 3.2.7 DeepMimic walk (30 Hz, 8 x 1/240 s)", bullet),
+    ]
+    print(f"{'env steps per second':<58}{'':>10}")
+    for name, value in rows:
+        print(f"{name:<58}{value:>10,.0f}")
+    print()
+    print(f"one process / pybullet            {single / bullet:6.2f}x   (target >= 4)")
+    print(f"env time / physics time           {bound / single:6.2f}    (target <= 1.25)")
+    print(f"2-worker vector / one process     {vector / single:6.2f}x   (target >= 1.8)")
+    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
