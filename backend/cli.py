@@ -114,7 +114,7 @@ def cmd_serve(args) -> int:
     if args.port:
         settings.port = args.port
     db = _database(settings)
-    if count_tokens(db) == 0:
+    if db.is_sqlite and count_tokens(db) == 0:  # embedded: one command to a usable service
         print("no API token yet; created one (save it, it is shown only once):")
         print(f"    {create_token(db, 'first')}", flush=True)
     worker = None
