@@ -115,8 +115,10 @@ def cmd_serve(args) -> int:
         settings.port = args.port
     db = _database(settings)
     if db.is_sqlite and count_tokens(db) == 0:  # embedded: one command to a usable service
+        token = create_token(db, "first")
         print("no API token yet; created one (save it, it is shown only once):")
-        print(f"    {create_token(db, 'first')}", flush=True)
+        print(f"    {token}")
+        print(f"dashboard sign-in link: http://{settings.host}:{settings.port}/#token={token}")
     worker = None
     if not args.no_worker:
         worker = subprocess.Popen([sys.executable, "-m", "worker"])

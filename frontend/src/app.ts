@@ -93,12 +93,14 @@ async function jobDetail(id: number): Promise<void> {
   const redraw = (name: string) => {
     let box = boxes.get(name);
     if (!box) {
+      charts.querySelector(".hint")?.remove();
       box = h("figure", {}, h("figcaption", {}, name), h("div"));
       boxes.set(name, box);
       charts.append(box);
     }
     drawChart(box.lastElementChild!, name, series.get(name)!);
   };
+  if (!series.size) charts.append(h("p", { class: "hint" }, "none yet"));
   series.forEach((_, name) => redraw(name));
   const lastStep = new Map([...series].map(([n, s]) => [n, s.step.length ? s.step[s.step.length - 1] : -Infinity]));
   const pending = new Set<string>();
@@ -152,6 +154,12 @@ async function showClips(id: number, target: HTMLElement): Promise<void> {
 async function route(): Promise<void> {
   teardown?.();
   teardown = null;
+  // a sign-in link (#token=...&next=/jobs/3): keep the token, drop it from the address bar
+  const link = location.hash.match(/^#token=([^&]+)(?:&next=(.*))?$/);
+  if (link) {
+    setToken(decodeURIComponent(link[1]));
+    history.replaceState(null, "", `#${link[2] ?? "/"}`);
+  }
   if (!token()) return askToken("Paste an API token to use the dashboard.");
   const m = location.hash.match(/^#\/jobs\/(\d+)/);
   try {

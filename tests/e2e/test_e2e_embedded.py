@@ -1,6 +1,7 @@
 """`mimiclab serve` on embedded defaults (SQLite + filesystem transport, one worker): the
 README's run path, used over HTTP and through the `mimiclab` client, as a person would."""
 
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -141,3 +142,25 @@ def test_tiny_train_job_runs_through_the_service(served):
     names = {m["name"] for m in served.http.get(f"/api/jobs/{job_id}/metric-names").json()}
     assert names, "a training run logs metrics"
     assert served.http.get(f"/api/jobs/{job_id}/checkpoints").json()
+
+
+def test_dashboard_shows_a_finished_job_in_chromium(served):
+    """A real browser signs in by link, opens a job and shows its state, chart and clip."""
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None or not (REPO / "frontend" / "dist" / "index.html").exists():
+        pytest.skip("needs chromium and the built dashboard (make frontend)")
+    job_id = served.submit("synthetic", {**SYNTHETIC, "steps": 20})
+    served.wait(job_id, {"succeeded"})
+    render = served.submit("render", {"motion": "walk", "seconds": 1, "width": 64, "height": 64})
+    served.wait(render, {"succeeded"})
+
+    def dom(next_path: str) -> str:
+        url = f"{served.url}/#token={served.token}&next={next_path}"
+        args = [chromium, "--headless", "--no-sandbox", "--disable-gpu"]
+        args += ["--virtual-time-budget=8000", "--dump-dom", url]
+        return subprocess.run(args, capture_output=True, text=True, timeout=60).stdout
+
+    page = dom(f"/jobs/{job_id}")
+    assert f"Job {job_id}: synthetic" in page and "succeeded" in page
+    assert page.count('class="line"') == 2  # loss and grad_norm charts
+    assert "<video" in dom(f"/jobs/{render}")
