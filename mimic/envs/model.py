@@ -31,7 +31,7 @@ class EnvModel:
     ground_geom: int
 
 
-def build_env_model(character: str, timestep: float, fall_bodies: tuple[int, ...]) -> EnvModel:
+def env_mjcf(character: str, timestep: float, fall_bodies: tuple[int, ...]) -> str:
     skeleton = load_skeleton(character)
     root = ET.fromstring(build_mjcf(skeleton, timestep))
     ground = root.find(f"worldbody/geom[@name='{GROUND}']")
@@ -46,7 +46,12 @@ def build_env_model(character: str, timestep: float, fall_bodies: tuple[int, ...
         ET.SubElement(
             sensors, "contact", name=f"fall_{name}", geom1=GROUND, body2=name, num="1", data="found"
         )
-    model = mujoco.MjModel.from_xml_string(ET.tostring(root, encoding="unicode"))
+    return ET.tostring(root, encoding="unicode")
+
+
+def build_env_model(character: str, timestep: float, fall_bodies: tuple[int, ...]) -> EnvModel:
+    skeleton = load_skeleton(character)
+    model = mujoco.MjModel.from_xml_string(env_mjcf(character, timestep, fall_bodies))
     first = mujoco.mj_name2id(
         model, mujoco.mjtObj.mjOBJ_SENSOR, f"framelinvel_{skeleton.joints[0].name}"
     )
