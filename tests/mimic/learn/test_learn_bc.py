@@ -1,9 +1,13 @@
 import numpy as np
+import pytest
 import torch
 
+from mimic.jobs.rundir import RunDir
 from mimic.learn.bc import BehaviourCloning
-from mimic.learn.config import TrainConfig
+from mimic.learn.config import ExpertConfig, TrainConfig
+from mimic.learn.expert import load_expert_data
 from mimic.learn.networks import GaussianPolicy
+from mimic.learn.train import train
 
 
 def test_bc_recovers_a_linear_gaussian_expert(tmp_path):
@@ -42,3 +46,21 @@ def test_bc_recovers_a_linear_gaussian_expert(tmp_path):
     # NLL at the optimum: Σ_j (½ log 2π + log σ_j + ½)
     optimum = float(np.sum(0.5 * np.log(2 * np.pi) + np.log(sigma) + 0.5))
     assert abs(stats["bc_nll"] - optimum) < 0.05
+
+
+def test_expert_from_a_checkpoint_and_bad_datasets(tmp_path, config_doc):
+    train(TrainConfig.model_validate(config_doc("smoke_ppo.yaml")), RunDir(tmp_path / "ppo"))
+    cfg = ExpertConfig(source="checkpoint", path=str(tmp_path / "ppo"), episodes=2)
+    data = load_expert_data(cfg, "InvertedPendulum-v5", {}, "box", seed=0)
+    assert data["obs"].shape[1] == 4 and data["actions"].shape[1] == 1
+    assert len(data["obs"]) == len(data["next_obs"]) == len(data["actions"])
+    with pytest.raises(ValueError, match="trained on 'InvertedPendulum-v5'"):
+        load_expert_data(cfg, "Hopper-v5", {}, "box", seed=0)
+    np.savez(tmp_path / "no_actions.npz", obs=np.zeros((3, 4)))
+    bad = ExpertConfig(source="dataset", path=str(tmp_path / "no_actions.npz"))
+    with pytest.raises(ValueError, match="missing array 'actions'"):
+        load_expert_data(bad, "InvertedPendulum-v5", {}, "box", seed=0)
+    np.savez(tmp_path / "short.npz", obs=np.zeros((3, 4)), actions=np.zeros((2, 1)))
+    bad = ExpertConfig(source="dataset", path=str(tmp_path / "short.npz"))
+    with pytest.raises(ValueError, match="'actions' has 2 rows, 'obs' has 3"):
+        load_expert_data(bad, "InvertedPendulum-v5", {}, "box", seed=0)
