@@ -105,6 +105,7 @@ class AMP:
         self.agent_buffer.add(agent, generator)
         stats.update(self.update_discriminator(len(batch), generator))
         stats["style_reward_mean"] = float(r_style.mean())
+        stats["learned_episode_return"] = batch.mean_episode_sum(rewards)
         stats["task_reward_mean"] = float(batch.rewards.mean())
         return stats
 

@@ -238,4 +238,3 @@ class EvaluateConfig(_Strict):
     video: bool = Field(False, description="also write clips/eval.mp4 of the first episode")
     video_seconds: float = Field(10.0, gt=0, le=120)
     name: str = Field("eval", pattern=r"^[A-Za-z0-9_.-]+$", description="record/clip name")
-

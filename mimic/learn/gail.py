@@ -74,6 +74,7 @@ class GAIL:
         stats = self.ppo.update(batch, generator, rewards=rewards)
         stats.update(self.update_discriminator(agent, generator))
         stats["gail_reward_mean"] = float(r_gail.mean())
+        stats["learned_episode_return"] = batch.mean_episode_sum(rewards)
         return stats
 
     def update_discriminator(self, agent: torch.Tensor, generator) -> dict[str, float]:

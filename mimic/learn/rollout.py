@@ -84,6 +84,12 @@ class Batch:
     def __len__(self) -> int:
         return len(self.rewards)
 
+    def mean_episode_sum(self, values: np.ndarray) -> float:
+        """Mean over the batch's episodes (cut ones included) of the sum of `values`."""
+        ends = np.flatnonzero(self.episode_end) + 1
+        sums = [chunk.sum() for chunk in np.split(values, ends) if len(chunk)]
+        return float(np.mean(sums)) if sums else float("nan")
+
     @classmethod
     def concat(cls, segments: list[Segment]) -> "Batch":
         def cat(getter, dtype):

@@ -2,10 +2,14 @@ import numpy as np
 import pytest
 import torch
 
+from mimic.jobs.rundir import RunDir
 from mimic.learn.amp import gradient_penalty, lsgan_loss, style_reward
+from mimic.learn.config import TrainConfig
 from mimic.learn.gail import cross_entropy_loss, gail_reward
 from mimic.learn.networks import Discriminator
 from mimic.learn.replay import ReplayBuffer
+from mimic.learn.rollout import Batch
+from mimic.learn.train import train
 
 
 def test_gradient_penalty_against_finite_differences():
@@ -66,3 +70,12 @@ def test_replay_buffer_appends_then_overwrites_random_slots():
     assert torch.equal(other.data, buf.data) and other.size == 4
     with pytest.raises(ValueError, match="does not fit"):
         ReplayBuffer(2, 1).load_state(buf.state())
+
+
+def test_learned_return_sums_each_episode_of_a_batch(config_doc, tmp_path):
+    batch = Batch.__new__(Batch)
+    batch.episode_end = np.array([0, 1, 0, 0, 1, 0], bool)  # episodes (1,2) (3,4,5) (6,)
+    assert batch.mean_episode_sum(np.arange(1.0, 7.0)) == pytest.approx((3 + 12 + 6) / 3)
+    train(TrainConfig.model_validate(config_doc("smoke_gaifo.yaml")), RunDir(tmp_path))
+    row = RunDir(tmp_path).read_metrics()[-1]
+    assert row["learned_episode_return"] > 0  # softplus rewards are positive
