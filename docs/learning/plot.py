@@ -21,6 +21,7 @@ PANELS = [
     ("episode_length", "episode length, steps (training)", "length"),
     ("episode_pose_error", "pose error, m (training episodes)", "pose_error"),
     ("episode_dtw_cost", "DTW cost (training episodes)", "dtw_cost"),
+    ("style_reward_mean", "AMP style reward per step", "-"),
 ]
 
 
@@ -46,6 +47,8 @@ def main() -> None:
     runs = [Path(r) for r in args.runs]
     data = {r: (_rows(r), _evals(r)) for r in runs}
     panels = [p for p in PANELS if any(p[0] in row for rows, _ in data.values() for row in rows)]
+    longest = max(r["wall_time"] for rows, _ in data.values() for r in rows) / 3600
+    scale, unit = (1.0, "hours") if longest >= 0.5 else (60.0, "minutes")
     fig, axes = plt.subplots(len(panels), 2, figsize=(10, 2.6 * len(panels)), squeeze=False)
     for i, (key, label, eval_key) in enumerate(panels):
         for run, (rows, evals) in data.items():
@@ -54,14 +57,14 @@ def main() -> None:
                 continue
             samples, hours, values = zip(*pts, strict=True)
             line = axes[i, 0].plot(samples, values, lw=0.8, label=run.name)[0]
-            axes[i, 1].plot(hours, values, lw=0.8, color=line.get_color())
+            axes[i, 1].plot([h * scale for h in hours], values, lw=0.8, color=line.get_color())
             ev = [(e["samples"], e[eval_key]["mean"]) for e in evals if eval_key in e]
             if ev:
                 xs, ys = zip(*ev, strict=True)
                 axes[i, 0].plot(xs, ys, "o", ms=4, color=line.get_color(), label="eval")
         axes[i, 0].set_ylabel(label, fontsize=8)
         axes[i, 0].set_xlabel("samples")
-        axes[i, 1].set_xlabel("wall-clock hours (2 shared CPU cores)")
+        axes[i, 1].set_xlabel(f"wall-clock {unit} (2 shared CPU cores)")
         for ax in axes[i]:
             ax.grid(alpha=0.3)
     axes[0, 0].legend(fontsize=7)
