@@ -53,7 +53,7 @@ def main() -> None:
     for i, (key, label, eval_key) in enumerate(panels):
         for run, (rows, evals) in data.items():
             pts = [(r["samples"], r["wall_time"] / 3600, r[key]) for r in rows if key in r]
-            if not pts:
+            if not any(p[2] for p in pts):  # absent, or all zero (an AMP env's own reward)
                 continue
             samples, hours, values = zip(*pts, strict=True)
             line = axes[i, 0].plot(samples, values, lw=0.8, label=run.name)[0]
