@@ -5,9 +5,10 @@ reads every step.
   read after mj_sensorVel;
 - a contact sensor per fall body against the ground ("found" = number of contacts), filled
   by every mj_step from the contacts of the state that step started from;
-- the ground's margin = gap = CONTACT_DISTANCE: MuJoCo lists pairs closer than 1 mm (DeepMimic
-  counts those as contacts) but only penetrating ones enter the solver, so the physics is the
-  same as without.
+MuJoCo reports a contact once two geoms touch (distance <= 0). DeepMimic also counts pairs up
+to 1 mm apart; a geom margin would make MuJoCo report those too, but in MuJoCo 4.0 such
+contacts also act in the solver (the geom gap no longer exempts them), lifting everything 1 mm,
+so the env keeps the physics and counts touching pairs only.
 """
 
 import xml.etree.ElementTree as ET
@@ -18,7 +19,6 @@ import mujoco
 from mimic.characters.character import Character
 from mimic.characters.mjcf import build_mjcf
 from mimic.characters.skeleton import load_skeleton
-from mimic.envs.termination import CONTACT_DISTANCE
 
 GROUND = "ground"
 
@@ -34,9 +34,6 @@ class EnvModel:
 def env_mjcf(character: str, timestep: float, fall_bodies: tuple[int, ...]) -> str:
     skeleton = load_skeleton(character)
     root = ET.fromstring(build_mjcf(skeleton, timestep))
-    ground = root.find(f"worldbody/geom[@name='{GROUND}']")
-    ground.set("margin", f"{CONTACT_DISTANCE:g}")
-    ground.set("gap", f"{CONTACT_DISTANCE:g}")
     sensors = ET.SubElement(root, "sensor")
     for kind in ("framelinvel", "frameangvel"):
         for j in skeleton.joints:  # objtype "body" = at the body's centre of mass

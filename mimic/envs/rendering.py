@@ -6,8 +6,10 @@ import numpy as np
 
 from mimic.render import RenderSettings
 
-GHOST_ALPHA = 0.3
-GHOST_SIDE_OFFSET = 1.0  # m to the character's left (MuJoCo +y = clip −z)
+GHOST_RGBA = (0.95, 0.6, 0.25, 0.35)  # translucent orange
+# The default camera looks at the character's left side (azimuth 90°, along MuJoCo −y), so the
+# ghost stands 1 m along −x to be seen beside the character, not behind it.
+GHOST_OFFSET = (-1.0, 0.0, 0.0)
 
 
 class EnvRenderer:
@@ -35,7 +37,7 @@ class EnvRenderer:
         self._renderer.update_scene(data, camera=self._camera, scene_option=self._option)
         if ghost_qpos is not None:
             self._ghost.qpos[:] = ghost_qpos
-            self._ghost.qpos[1] += GHOST_SIDE_OFFSET
+            self._ghost.qpos[:3] += GHOST_OFFSET  # the root's free joint position
             mujoco.mj_kinematics(self.model, self._ghost)
             scene = self._renderer.scene
             first = scene.ngeom
@@ -48,7 +50,7 @@ class EnvRenderer:
                 scene,
             )
             for g in range(first, scene.ngeom):
-                scene.geoms[g].rgba[3] = GHOST_ALPHA
+                scene.geoms[g].rgba[:] = GHOST_RGBA
         return self._renderer.render()
 
     def close(self) -> None:

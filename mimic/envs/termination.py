@@ -1,6 +1,5 @@
 """Termination rules (spec §6): which bodies may not touch the ground, runaway velocities,
-and the ground-penetration fix at reset. A contact counts when its distance is within 1 mm
-(DeepMimic's ContactManager); model.py makes MuJoCo report those.
+and the ground-penetration fix at reset. A contact counts when the geoms touch (model.py).
 """
 
 from collections.abc import Iterable
@@ -10,7 +9,6 @@ import numpy as np
 
 from mimic.characters.skeleton import Skeleton
 
-CONTACT_DISTANCE = 0.001  # m
 LIFT_CLEARANCE = 0.001  # m above the deepest penetration after a reset
 VELOCITY_LIMIT = 100.0  # m/s or rad/s in any component of any body -> invalid episode
 
