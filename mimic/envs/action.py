@@ -18,6 +18,7 @@ import numpy as np
 from gymnasium import spaces
 
 from mimic.characters.skeleton import Skeleton
+from mimic.envs.step_kernel import expmap_targets
 
 TWO_PI = 2.0 * np.pi
 
@@ -60,6 +61,10 @@ class ActionMap:
         """Box action (clipped to [−1, 1]) -> exp-map components and angles (rad)."""
         a = np.minimum(np.maximum(np.asarray(action, dtype=float), -1.0), 1.0)
         return self.mean + a * self.half_range
+
+    def write_targets(self, action: np.ndarray, ctrl: np.ndarray) -> None:
+        """hinge_targets(action) written into ctrl, compiled (step_kernel.expmap_targets)."""
+        expmap_targets(action, self.mean, self.half_range, self._sph[:, 0], self._rev, ctrl)
 
     def hinge_targets(self, action: np.ndarray) -> np.ndarray:
         """Normalised action (28,) -> position-actuator targets (28,) in actuator order

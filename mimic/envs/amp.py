@@ -55,7 +55,7 @@ class HumanoidAMPEnv(HumanoidEnv):
             raise ValueError(f"discriminator must be callable, got {type(discriminator).__name__}")
         self.discriminator = discriminator
 
-    def _reward(self, state, ref, fallen, amp_obs, task):
+    def _reward(self, fallen, amp_obs, task):
         style = 0.0 if self.discriminator is None else style_reward(self.discriminator(amp_obs))
         r_task = task.get("reward_task", 0.0)
         reward = self.style_weight * style + self.task_weight * r_task

@@ -148,50 +148,6 @@ def amp_transition_features(
     )
 
 
-class AmpFeatureStream:
-    """Transition features of consecutive states, each state's blocks built once.
-
-    A state's blocks are built in its own heading frame; the previous state's enter the next
-    transition with their heading-dependent vectors (end effectors, and the root rotation and
-    velocities with `local_root`) turned from H_{t−1} to H_t: v ↦ H_t·H_{t−1}ᵀ·v.
-    """
-
-    def __init__(self, layout: AmpLayout, local_root: bool):
-        self.layout = layout
-        self.local_root = local_root
-        ee = layout.pose_ee.reshape(-1, 3)
-        if local_root:
-            root = np.array([[1, 2, 3], [4, 5, 6]])
-            vel = POSE_BLOCK + np.array([[0, 1, 2], [3, 4, 5]])
-            ee = np.concatenate([root, ee, vel])
-        self._turned = ee  # (k, 3) slots of the 113 numbers of a state
-        self._prev: tuple[np.ndarray, np.ndarray] | None = None
-
-    def _blocks(self, x: AmpInputs, ht: np.ndarray) -> np.ndarray:
-        return np.concatenate(
-            [
-                _pose_block(x, ht, self.layout, self.local_root),
-                _vel_block(x, ht, self.layout, self.local_root),
-            ]
-        )
-
-    def start(self, previous: AmpInputs, heading_t: np.ndarray) -> None:
-        """The state before the first transition, with its Hᵀ."""
-        self._prev = (self._blocks(previous, heading_t), heading_t)
-
-    def push(self, current: AmpInputs, heading_t: np.ndarray) -> np.ndarray:
-        """(226,) features of (current, previous); current becomes the previous."""
-        cur = self._blocks(current, heading_t)
-        prev, prev_ht = self._prev
-        prev = prev.copy()
-        # row vectors: v_t = v_{t−1} @ H_{t−1} @ H_tᵀ
-        prev[self._turned] = prev[self._turned] @ (prev_ht.T @ heading_t)
-        self._prev = (cur, heading_t)
-        return np.concatenate(
-            [cur[:POSE_BLOCK], prev[:POSE_BLOCK], cur[POSE_BLOCK:], prev[POSE_BLOCK:]]
-        )
-
-
 def expert_amp_observations(
     motion: Motion,
     n: int,

@@ -23,17 +23,18 @@ from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
 from mimic.characters.mjcf import TIMESTEP
-from mimic.envs import termination
+from mimic.envs import step_kernel, termination
 from mimic.envs.action import ActionMap
-from mimic.envs.amp_features import AmpFeatureStream, AmpLayout, amp_inputs_from_state
-from mimic.envs.character_state import CharacterState, MujocoStateReader
+from mimic.envs.character_state import CharacterState
+from mimic.envs.character_state import heading as heading_of
 from mimic.envs.model import build_env_model
-from mimic.envs.observation import observation_bounds, policy_observation
+from mimic.envs.observation import observation_bounds
 from mimic.envs.reference import ReferenceTrack
 from mimic.envs.rendering import EnvRenderer, HumanViewer
 from mimic.envs.reset_options import ResetOptions, perturb, start_time
+from mimic.envs.simulated import SimulatedCharacter
 from mimic.envs.state_map import StateMap
-from mimic.eval import buffer_size, episode_metrics, pose_sample
+from mimic.eval import RunningDTW, buffer_size, pose_sample, running_metrics
 from mimic.motion import Motion, load_motion, motion_path
 from mimic.render import RenderSettings
 
@@ -132,16 +133,17 @@ class HumanoidEnv(gym.Env, EzPickle):
         self.data = mujoco.MjData(self.model)
         m = self.model
         self._ground = built.ground_geom
-        self._char_geoms = np.array([g for g in range(m.ngeom) if g != self._ground])
+        self._clearance = termination.GroundClearance(
+            m, np.array([g for g in range(m.ngeom) if g != self._ground])
+        )
         # Fall-contact counts, a view that stays valid for the life of self.data.
         self._fall_contacts = self.data.sensordata[built.fall_sensors]
+        self._fall_ones = np.ones(len(self.fall_bodies))
         self._actuator_qpos = m.jnt_qposadr[m.actuator_trnid[:, 0]]
 
-        self._reader = MujocoStateReader(self.character, built.velocity_sensors)
+        self._sim = SimulatedCharacter(self.character, built.velocity_sensors, self.local_root_amp)
         self._smap = StateMap(self.character)
         self._actions = ActionMap(sk)
-        self._amp_layout = AmpLayout(sk)
-        self._amp = AmpFeatureStream(self._amp_layout, self.local_root_amp)
         self.action_space = self._actions.space
         low, high = observation_bounds(self.phase_input)
         goal_low, goal_high = self.goal_bounds
@@ -151,6 +153,9 @@ class HumanoidEnv(gym.Env, EzPickle):
             dtype=np.float32,
         )
         self._dtw_size = buffer_size(self.horizon, self.control_hz)
+        # per step: AMP blocks of this and the previous state, imitation error terms
+        self._amp_cur, self._amp_prev = np.zeros(113), np.zeros(113)
+        self._errors = np.zeros(len(step_kernel.ERRORS))
 
         self._settings = RenderSettings(width=render_width, height=render_height)
         self.render_ghost = bool(render_ghost)
@@ -169,18 +174,11 @@ class HumanoidEnv(gym.Env, EzPickle):
     def _goal(self) -> np.ndarray:
         return np.zeros(0)
 
-    def _task_step(self, prev: CharacterState, state: CharacterState, fallen: bool) -> dict:
+    def _task_step(self, com_before: np.ndarray, fallen: bool) -> dict:
         """Advance the goal; returns reward terms of the task."""
         return {}
 
-    def _reward(
-        self,
-        state: CharacterState,
-        ref: CharacterState,
-        fallen: bool,
-        amp_obs: np.ndarray,
-        task: dict,
-    ) -> tuple[float, dict[str, float]]:
+    def _reward(self, fallen: bool, amp_obs: np.ndarray, task: dict) -> tuple[float, dict]:
         raise NotImplementedError
 
     # -- episode -----------------------------------------------------------------------------
@@ -201,26 +199,23 @@ class HumanoidEnv(gym.Env, EzPickle):
         d.qvel[:] = self._smap.qvel(d.qpos, pose, vel)
         d.ctrl[:] = d.qpos[self._actuator_qpos]  # hold the start pose until the first action
         mujoco.mj_kinematics(m, d)
-        low = termination.lowest_point(m, d, self._char_geoms)
+        low = self._clearance.lowest(d)
         if low < 0.0:
             d.qpos[2] += termination.LIFT_CLEARANCE - low  # MuJoCo z is up
         mujoco.mj_forward(m, d)
-        self._state = self._reader.read(d)
+        self._sim.read(d)
         # A lifted character takes the reference root with it (DeepMimic's SyncKinCharRoot).
-        self._offset = self._state.root_pos - ref_pose[:3] if low < 0.0 else np.zeros(3)
+        self._offset = self._sim.root_pos - ref_pose[:3] if low < 0.0 else np.zeros(3)
 
         self._k = 0
         self._cycle = self._ref.cycle(0)
-        before = self._ref.state(-1).translated(self._offset)
-        self._amp.start(amp_inputs_from_state(before, self._amp_layout), before.heading_t)
-        ref = self._ref.state(0).translated(self._offset)
-        # joint positions of every step, for the episode's DTW metrics
-        self._sim_joints = [self._state.joint_pos]
-        self._ref_joints = [ref.joint_pos]
+        # AMP: the state before the start is the reference one control step earlier
+        self._sim.amp_block(self._amp_prev, self._ref.state(-1).translated(self._offset))
+        self._amp_prev_heading = heading_of(self._ref.state(-1).root_rot)
+        self._record_joints()
         self._reset_task()
-        amp_obs = self._amp_obs(self._state)
-        info = self._base_info(True, False, amp_obs)
-        return self._observation(self._state), info
+        amp_obs = self._amp_obs()
+        return self._observation(), self._base_info(True, False, amp_obs)
 
     def step(self, action):
         if self._ref is None:
@@ -230,10 +225,10 @@ class HumanoidEnv(gym.Env, EzPickle):
             raise ValueError(
                 f"action must have shape {self.action_space.shape}, got {action.shape}"
             )
-        if not np.all(np.isfinite(action)):
+        if not np.isfinite(action).all():
             raise ValueError("action contains NaN or infinite values")
         m, d = self.model, self.data
-        prev = self._state
+        com_before = self._sim.com_pos
         self._k += 1
         fallen = False
         if self.kinematic:
@@ -245,74 +240,93 @@ class HumanoidEnv(gym.Env, EzPickle):
             mujoco.mj_forward(m, d)
             fallen = bool(self._fall_contacts.any())
         else:
-            d.ctrl[:] = self._actions.hinge_targets(action)
-            contacts = self._fall_contacts
+            self._actions.write_targets(action, d.ctrl)
+            contacts, ones = self._fall_contacts, self._fall_ones
             for _ in range(self.substeps):
                 mujoco.mj_step(m, d)
-                fallen = fallen or bool(contacts.any())
+                fallen = fallen or contacts.dot(ones) > 0.0  # dot: no Python-level reduction
             # mj_step leaves kinematics of the state it started from; bring them up to date.
             mujoco.mj_kinematics(m, d)
             mujoco.mj_comPos(m, d)
             mujoco.mj_comVel(m, d)
             mujoco.mj_sensorVel(m, d)
-        state = self._reader.read(d)
-        self._state = state
-        valid = self._is_valid(state)
+        sim = self._sim
+        sim.read(d)
+        valid = self._is_valid()
 
         cycle = self._ref.cycle(self._k)
         if cycle != self._cycle:  # re-sync the reference root's x, z to the character's
             self._cycle = cycle
-            base = self._ref.state(self._k).root_pos
-            self._offset[[0, 2]] = state.root_pos[[0, 2]] - base[[0, 2]]
-        ref = self._ref.state(self._k).translated(self._offset)
+            base = self._ref.row(self._k)[step_kernel.REF_ROOT_POS :][:3]
+            root = sim.root_pos
+            self._offset[[0, 2]] = root[[0, 2]] - base[[0, 2]]
 
-        task = self._task_step(prev, state, fallen)
-        amp_obs = self._amp_obs(state)
-        reward, terms = self._reward(state, ref, fallen, amp_obs, task)
-        time = self._ref.time(self._k)
+        task = self._task_step(com_before, fallen)
+        amp_obs = self._amp_obs()
+        reward, terms = self._reward(fallen, amp_obs, task)
         clip_end = (
             self.end_at_clip_end
             and not self.motion.is_cyclic
-            and time >= self.motion.duration - 1e-9
+            and self.time >= self.motion.duration - 1e-9
         )
         terminated = bool(fallen or not valid or clip_end)
         truncated = bool(self._k >= self.horizon_steps and not terminated)
 
-        self._sim_joints.append(state.joint_pos)
-        self._ref_joints.append(ref.joint_pos)
+        self._record_joints()
         info = self._base_info(valid, fallen, amp_obs)
         info.update(terms)
         if (terminated or truncated) and self.episode_metrics:
-            info.update(
-                episode_metrics(
-                    pose_sample(np.array(self._sim_joints)),
-                    pose_sample(np.array(self._ref_joints)),
-                    self._dtw_size,
-                )
-            )
+            info.update(running_metrics(self._dtw, self._dtw_size))
         if self.render_mode == "human":
             self.render()
-        return self._observation(state), float(reward), terminated, truncated, info
+        return self._observation(), float(reward), terminated, truncated, info
 
     # -- pieces ------------------------------------------------------------------------------
 
-    def _is_valid(self, state: CharacterState) -> bool:
+    def _is_valid(self) -> bool:
         if self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
             return False  # MuJoCo reset the state after a diverging step
-        peak = max(np.abs(state.body_vel).max(), np.abs(state.body_angvel).max())
-        return bool(peak <= termination.VELOCITY_LIMIT)  # False for NaN as well
+        return bool(self._sim.peak_velocity <= termination.VELOCITY_LIMIT)  # False for NaN
 
-    def _amp_obs(self, state: CharacterState) -> np.ndarray:
-        cur = amp_inputs_from_state(state, self._amp_layout)
-        return self._amp.push(cur, state.heading_t).astype(np.float32)
+    def _record_joints(self) -> None:
+        """Pose samples of character and reference for the episode's DTW metrics."""
+        if not self.episode_metrics:
+            return
+        if self._k == 0:
+            self._dtw = RunningDTW(self.horizon_steps + 1, (self.character.skeleton.num_joints, 3))
+        ref = self._ref.row(self._k)[step_kernel.REF_JOINT_POS :].reshape(-1, 3)
+        self._dtw.append(pose_sample(self._sim.joint_pos), pose_sample(ref + self._offset))
 
-    def _observation(self, state: CharacterState) -> np.ndarray:
-        phase = self.phase if self.phase_input else None
-        obs = policy_observation(state, phase, self.world_root)
-        if self.goal_size:
-            obs = np.concatenate([obs, self._goal()])
+    def _imitation_errors(self) -> dict[str, float]:
+        self._sim.imitation_errors(self._ref.row(self._k), self._offset, self._errors)
+        return dict(zip(step_kernel.ERRORS, self._errors.tolist(), strict=True))
+
+    def _amp_obs(self) -> np.ndarray:
+        """(s_t, s_{t−1}) features; this step's block becomes the previous one."""
+        sim = self._sim
+        sim.amp_block(self._amp_cur)
+        out = np.empty(226, dtype=np.float32)
+        dh = sim.heading - self._amp_prev_heading
+        step_kernel.amp_transition(self._amp_cur, self._amp_prev, dh, sim.turned, out)
+        self._amp_cur, self._amp_prev = self._amp_prev, self._amp_cur
+        self._amp_prev_heading = sim.heading
+        return out
+
+    def _observation(self) -> np.ndarray:
         space = self.observation_space
-        return np.minimum(np.maximum(obs.astype(np.float32), space.low), space.high)
+        obs = np.empty(space.shape, dtype=np.float32)
+        start = 0
+        if self.phase_input:
+            obs[0] = self.phase
+            start = 1
+        self._sim.observation(obs, start, self.world_root)
+        if self.goal_size:
+            obs[-self.goal_size :] = self._goal()
+        return np.minimum(np.maximum(obs, space.low), space.high)
+
+    def simulated_state(self) -> CharacterState:
+        """The simulated character at the current step."""
+        return self._sim.state()
 
     @property
     def time(self) -> float:

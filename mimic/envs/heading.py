@@ -13,7 +13,6 @@ local-root AMP features); resets turn the reference to a random heading.
 import numpy as np
 
 from mimic.envs.amp import HumanoidAMPEnv
-from mimic.envs.character_state import heading
 from mimic.envs.reward import heading_task_reward
 
 SPEED_RANGE = (1.0, 5.0)
@@ -39,20 +38,20 @@ class HumanoidHeadingAMPEnv(HumanoidAMPEnv):
 
     def _reset_task(self) -> None:
         rng = self.np_random
-        self.target_heading = float(heading(self._state.root_rot) + rng.uniform(-np.pi, np.pi))
+        self.target_heading = self._sim.heading + float(rng.uniform(-np.pi, np.pi))
         self.target_speed = float(rng.uniform(*SPEED_RANGE))
         self._next_change = self.time + rng.uniform(*CHANGE_INTERVAL)
 
     def _goal(self) -> np.ndarray:
-        delta = self.target_heading - float(heading(self._state.root_rot))
+        delta = self.target_heading - self._sim.heading
         return np.array([np.cos(delta), -np.sin(delta), self.target_speed])
 
-    def _task_step(self, prev, state, fallen) -> dict:
+    def _task_step(self, com_before, fallen) -> dict:
         r = 0.0
         if not fallen:
             r = heading_task_reward(
-                prev.com_pos,
-                state.com_pos,
+                com_before,
+                self._sim.com_pos,
                 self.control_dt,
                 self.target_heading,
                 self.target_speed,

@@ -7,12 +7,10 @@ imitation reward, 0 once a fall body touches the ground; an acyclic clip ends th
 
 from collections.abc import Mapping
 
-import numpy as np
 from gymnasium.utils import EzPickle
 
 from mimic.envs.base import HumanoidEnv
-from mimic.envs.character_state import CharacterState
-from mimic.envs.reward import check_weights, imitation_errors, imitation_reward
+from mimic.envs.reward import check_weights, imitation_reward
 
 
 class HumanoidImitateEnv(HumanoidEnv):
@@ -24,12 +22,8 @@ class HumanoidImitateEnv(HumanoidEnv):
         super().__init__(motion=motion, **kwargs)
         EzPickle.__init__(self, motion=motion, reward_weights=reward_weights, **kwargs)
         self.reward_weights = check_weights(reward_weights)
-        sk = self.character.skeleton
-        self._joint_weights = sk.joint_weights()
-        self._end_effectors = np.array(sk.end_effectors)
 
-    def _reward(self, state, ref: CharacterState, fallen, amp_obs, task):
-        errors = imitation_errors(state, ref, self._joint_weights, self._end_effectors)
-        total, terms = imitation_reward(errors, self.reward_weights)
+    def _reward(self, fallen, amp_obs, task):
+        total, terms = imitation_reward(self._imitation_errors(), self.reward_weights)
         info = {f"reward_{k}": v for k, v in terms.items()}
         return (0.0 if fallen else total), info

@@ -1,9 +1,10 @@
 """The reference (kinematic) character along an episode.
 
 Control step k of an episode that started at reference time t0 looks at the clip at
-t_k = t0 + k·dt, turned by the episode's origin heading. States come from clip forward
-kinematics in batches of steps whose size doubles from FIRST_CHUNK to MAX_CHUNK: a batch
-costs about the same for 8 steps as for 64, and early training episodes are short.
+t_k = t0 + k·dt, turned by the episode's origin heading. Its states, and rows of the numbers
+the imitation reward compares (step_kernel.reference_rows), come from clip forward kinematics
+in batches of steps whose size doubles from FIRST_CHUNK to MAX_CHUNK: a batch costs about the
+same for 32 steps as for 64, and most early training episodes end within the first.
 """
 
 import math
@@ -12,15 +13,18 @@ import numpy as np
 
 from mimic.envs.character_state import CharacterState, state_from_clip
 from mimic.envs.reset_options import heading_rotation
+from mimic.envs.reward import end_effector_features
+from mimic.envs.step_kernel import reference_rows
 from mimic.motion import Motion
 
-FIRST_CHUNK = 8
+FIRST_CHUNK = 32
 MAX_CHUNK = 64
 
 
 class ReferenceTrack:
     def __init__(self, motion: Motion, dt: float, t0: float, heading_angle: float = 0.0):
         self.motion = motion
+        self._end_effectors = np.array(motion.skeleton.end_effectors)
         self.dt = dt
         self.t0 = t0
         self.heading_angle = heading_angle
@@ -39,6 +43,8 @@ class ReferenceTrack:
             pose, vel = heading_rotation(pose, vel, self.heading_angle)
         self._pose, self._vel = pose, vel
         self._states = state_from_clip(self.motion.skeleton, pose, vel)
+        ee = end_effector_features(self._states, self._end_effectors)
+        self._rows = reference_rows(self._states, ee)
         self._start, self._end = start, start + self._size
 
     def _index(self, k: int) -> int:
@@ -52,6 +58,10 @@ class ReferenceTrack:
 
     def state(self, k: int) -> CharacterState:
         return self._states.take(self._index(k))
+
+    def row(self, k: int) -> np.ndarray:
+        """Step k's numbers in step_kernel's reference-row layout."""
+        return self._rows[self._index(k)]
 
     def cycle(self, k: int) -> int:
         """Completed cycles of a wrap clip at step k (0 for acyclic clips)."""

@@ -59,21 +59,31 @@ def resolve_fall_bodies(skeleton: Skeleton, bodies: Iterable[str | int]) -> tupl
     return tuple(sorted(set(out)))
 
 
-def lowest_point(model: mujoco.MjModel, data: mujoco.MjData, geoms: np.ndarray) -> float:
-    """Lowest world z of the given sphere, capsule and box geoms (kinematics current)."""
-    z = data.geom_xpos[geoms, 2]
-    rz = data.geom_xmat[geoms].reshape(-1, 3, 3)[:, 2, :]  # world z of each local axis
-    size = model.geom_size[geoms]
-    kind = model.geom_type[geoms]
-    sphere = z - size[:, 0]
-    capsule = z - np.abs(rz[:, 2]) * size[:, 1] - size[:, 0]
-    box = z - np.sum(np.abs(rz) * size, axis=1)
-    low = np.where(
-        kind == mujoco.mjtGeom.mjGEOM_SPHERE,
-        sphere,
-        np.where(kind == mujoco.mjtGeom.mjGEOM_CAPSULE, capsule, box),
-    )
-    known = (mujoco.mjtGeom.mjGEOM_SPHERE, mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_BOX)
-    if not np.isin(kind, known).all():
-        raise ValueError("lowest_point handles sphere, capsule and box geoms only")
-    return float(low.min())
+class GroundClearance:
+    """Lowest world z of a set of sphere, capsule and box geoms (kinematics current).
+
+    A geom's lowest point lies Σ_k |R_zk|·e_k + r below its centre, with R_zk the world z of
+    its local axis k: sphere e = 0, r = radius; capsule e = (0, 0, half length), r = radius;
+    box e = half sizes, r = 0.
+    """
+
+    def __init__(self, model: mujoco.MjModel, geoms: np.ndarray):
+        self.geoms = np.asarray(geoms)
+        kind, size = model.geom_type[self.geoms], model.geom_size[self.geoms]
+        self.extent = np.zeros((len(self.geoms), 3))
+        self.radius = np.zeros(len(self.geoms))
+        for i, (k, sz) in enumerate(zip(kind, size, strict=True)):
+            if k == mujoco.mjtGeom.mjGEOM_SPHERE:
+                self.radius[i] = sz[0]
+            elif k == mujoco.mjtGeom.mjGEOM_CAPSULE:
+                self.extent[i, 2], self.radius[i] = sz[1], sz[0]
+            elif k == mujoco.mjtGeom.mjGEOM_BOX:
+                self.extent[i] = sz
+            else:
+                raise ValueError(f"geom {int(self.geoms[i])}: only spheres, capsules and boxes")
+
+    def lowest(self, data: mujoco.MjData) -> float:
+        g = self.geoms
+        rz = np.abs(data.geom_xmat[g, 6:9])  # row z of each rotation: world z of local axes
+        below = np.einsum("gk,gk->g", rz, self.extent) + self.radius
+        return float(np.min(data.geom_xpos[g, 2] - below))

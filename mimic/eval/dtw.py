@@ -3,13 +3,16 @@ DynamicTimeWarper, spec §12).
 
 D is (N+1)×(M+1) with D[0, 0] = 0 and the rest of row and column 0 infinite;
 D[i, j] = c(a_{i−1}, b_{j−1}) + min(D[i−1, j−1], D[i−1, j], D[i, j−1]); the cost is D[N, M]
-(not divided by the length). c = mean over entries of the Euclidean distance. The recursion
-is evaluated one anti-diagonal at a time, whose cells depend only on the two before it.
+(not divided by the length). c = mean over entries of the Euclidean distance.
+
+A line of cells at a time: along a row, with u_j = c_j + min(D[i−1, j−1], D[i−1, j]), the
+recursion D[i, j] = min(u_j, c_j + D[i, j−1]) is solved by D[i, j] = S_j + min_{k<=j}(u_k − S_k),
+S the running sum of the costs c — a cumulative minimum (columns alike).
 """
 
 import numpy as np
 
-_ROWS_PER_BLOCK = 64  # bounds the temporary (rows × M × J × 3) array of the cost matrix
+_ROWS_PER_BLOCK = 64  # bounds the temporary (rows × M × J × D) array of the cost matrix
 
 
 def frame_costs(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -27,17 +30,52 @@ def cost_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def _scan(cost: np.ndarray, before: np.ndarray) -> np.ndarray:
+    """Cells of one line given its costs and, per cell, the best of its two predecessors
+    outside the line: D_j = min(cost_j + before_j, cost_j + D_{j−1}), D_{−1} = ∞."""
+    s = np.cumsum(cost)
+    return s + np.minimum.accumulate(cost + before - s)
+
+
 def dtw_cost(a: np.ndarray, b: np.ndarray) -> float:
     """DTW cost between sample sequences (N, J, D) and (M, J, D); N, M >= 1."""
     c = cost_matrix(a, b)
     n, m = c.shape
     if n == 0 or m == 0:
         raise ValueError("dtw_cost needs two non-empty sequences")
-    d = np.full((n + 1, m + 1), np.inf)
-    d[0, 0] = 0.0
-    for s in range(2, n + m + 1):  # anti-diagonal i + j = s over cells i, j >= 1
-        i = np.arange(max(1, s - m), min(n, s - 1) + 1)
-        j = s - i
-        best = np.minimum(np.minimum(d[i - 1, j - 1], d[i - 1, j]), d[i, j - 1])
-        d[i, j] = c[i - 1, j - 1] + best
-    return float(d[n, m])
+    prev = np.full(m + 1, np.inf)  # row i − 1 of D, column 0 included
+    prev[0] = 0.0
+    for i in range(n):
+        prev = np.concatenate([[np.inf], _scan(c[i], np.minimum(prev[:-1], prev[1:]))])
+    return float(prev[m])
+
+
+class RunningDTW:
+    """DTW cost of two sequences that grow by one sample each, as an episode runs: sample k
+    adds column k+1 and row k+1 of D, costing O(k) instead of the O(N²) of a final dtw_cost."""
+
+    def __init__(self, capacity: int, sample_shape: tuple[int, ...]):
+        self._d = np.full((capacity + 1, capacity + 1), np.inf)
+        self._d[0, 0] = 0.0
+        self._a = np.empty((capacity,) + sample_shape)
+        self._b = np.empty((capacity,) + sample_shape)
+        self.n = 0
+        self.aligned_cost = 0.0  # Σ_k c(a_k, b_k): the time-aligned frame costs
+
+    def append(self, a: np.ndarray, b: np.ndarray) -> None:
+        k, d = self.n, self._d
+        if k == len(self._a):
+            raise ValueError(f"RunningDTW holds {len(self._a)} samples")
+        self._a[k], self._b[k] = a, b
+        if k:  # column k+1, rows 1..k: the earlier a's against the new b
+            col = np.linalg.norm(self._a[:k] - b, axis=-1).mean(axis=-1)
+            d[1 : k + 1, k + 1] = _scan(col, np.minimum(d[0:k, k], d[1 : k + 1, k]))
+        # row k+1, columns 1..k+1: the new a against every b so far
+        row = np.linalg.norm(self._b[: k + 1] - a, axis=-1).mean(axis=-1)
+        d[k + 1, 1 : k + 2] = _scan(row, np.minimum(d[k, 0 : k + 1], d[k, 1 : k + 2]))
+        self.aligned_cost += float(row[k])
+        self.n = k + 1
+
+    @property
+    def cost(self) -> float:
+        return float(self._d[self.n, self.n])

@@ -1,5 +1,5 @@
-"""The simulated character's state read from MuJoCo equals the clip's forward kinematics, and
-the fast clip -> qpos/qvel map equals Character's."""
+"""The simulated character's state read from MuJoCo (compiled kernel) equals the clip's numpy
+forward kinematics, and the fast clip -> qpos/qvel map equals Character's."""
 
 from dataclasses import fields
 
@@ -7,8 +7,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from mimic.envs.character_state import CharacterState, MujocoStateReader, state_from_clip
+from mimic.envs.character_state import CharacterState, state_from_clip
 from mimic.envs.model import build_env_model
+from mimic.envs.simulated import SimulatedCharacter
 from mimic.envs.state_map import StateMap
 from mimic.motion import load_motion, motion_path
 
@@ -28,7 +29,9 @@ def test_mujoco_state_equals_clip_kinematics(env_model, clip, t):
     data.qpos[:] = smap.qpos(pose)
     data.qvel[:] = smap.qvel(data.qpos, pose, vel)
     mujoco.mj_forward(ch.model, data)
-    sim = MujocoStateReader(ch, env_model.velocity_sensors).read(data)
+    reader = SimulatedCharacter(ch, env_model.velocity_sensors)
+    reader.read(data)
+    sim = reader.state()
     ref = state_from_clip(ch.skeleton, pose, vel)
     for f in fields(CharacterState):
         np.testing.assert_allclose(

@@ -12,7 +12,7 @@ from mimic.envs.heading import CHANGE_INTERVAL, SPEED_RANGE
 def test_goal_is_the_heading_difference_and_target_speed():
     env = HumanoidHeadingAMPEnv(motion="run")
     obs, _ = env.reset(seed=3)
-    delta = env.target_heading - heading(env._state.root_rot)
+    delta = env.target_heading - heading(env.simulated_state().root_rot)
     np.testing.assert_allclose(
         obs[-3:], [np.cos(delta), -np.sin(delta), env.target_speed], atol=1e-6
     )

@@ -7,7 +7,6 @@ import pytest
 from mimic import quat
 from mimic.envs import HumanoidImitateEnv
 from mimic.envs.character_state import heading, state_from_clip
-from mimic.envs.termination import lowest_point
 
 
 @pytest.fixture(scope="module")
@@ -111,9 +110,9 @@ def test_velocity_scale(env, alpha):
 def test_random_heading_turns_reference_and_character_together():
     env = HumanoidImitateEnv(motion="walk", kinematic=True)
     env.reset(seed=0, options={"time": 0.5})
-    h0 = heading(env._state.root_rot)
+    h0 = heading(env.simulated_state().root_rot)
     env.reset(seed=1, options={"time": 0.5, "random_heading": True})
-    h1 = heading(env._state.root_rot)
+    h1 = heading(env.simulated_state().root_rot)
     assert abs(np.angle(np.exp(1j * (h1 - h0)))) > 0.05
     assert heading(env.reference_state().root_rot) == pytest.approx(h1)
     _, reward, *_ = env.step(np.zeros(28, dtype=np.float32))
@@ -127,10 +126,12 @@ def test_ground_penetration_is_lifted_with_the_reference():
     )
     env.reset(seed=0, options={"time": 0.0})  # this frame's foot is 2.9 cm in the ground
     mujoco.mj_kinematics(env.model, env.data)
-    assert lowest_point(env.model, env.data, env._char_geoms) == pytest.approx(0.001, abs=1e-9)
-    lift = env._state.root_pos[1] - clip_state.root_pos[1]
+    assert env._clearance.lowest(env.data) == pytest.approx(0.001, abs=1e-9)
+    lift = env.simulated_state().root_pos[1] - clip_state.root_pos[1]
     assert 0.02 < lift < 0.04
-    np.testing.assert_allclose(env.reference_state().root_pos, env._state.root_pos, atol=1e-12)
+    np.testing.assert_allclose(
+        env.reference_state().root_pos, env.simulated_state().root_pos, atol=1e-12
+    )
 
 
 @pytest.mark.parametrize(

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from mimic.envs import HumanoidAMPEnv, HumanoidImitateEnv
-from mimic.envs.character_state import MujocoStateReader, state_from_clip
+from mimic.envs.character_state import state_from_clip
 from mimic.envs.reward import (
     IMITATION_WEIGHTS,
     heading_task_reward,
@@ -27,8 +27,8 @@ def sim_and_ref(env: HumanoidImitateEnv, t: float, qpos_change=None):
     if qpos_change is not None:
         qpos_change(d)
     mujoco.mj_forward(env.model, d)
-    sim = MujocoStateReader(env.character, env._reader.sensors.start).read(d)
-    return sim, state_from_clip(env.motion.skeleton, pose, vel)
+    env._sim.read(d)
+    return env._sim.state(), state_from_clip(env.motion.skeleton, pose, vel)
 
 
 @pytest.mark.parametrize(("clip", "t"), [("walk", 0.4), ("backflip", 0.9), ("crawl", 2.0)])

@@ -3,7 +3,16 @@
 import numpy as np
 import pytest
 
-from mimic.eval import buffer_size, cost_matrix, dtw_cost, episode_metrics, frame_costs, pose_sample
+from mimic.eval import (
+    RunningDTW,
+    buffer_size,
+    cost_matrix,
+    dtw_cost,
+    episode_metrics,
+    frame_costs,
+    pose_sample,
+    running_metrics,
+)
 
 
 def seq(values):
@@ -31,6 +40,13 @@ def test_hand_computed_alignment():
     assert dtw_cost(seq([0, 1, 2]), seq([0, 0, 1, 2])) == 0.0
     # a = 0 2, b = 0 1 2: the 1 pairs with 0 or 2 at cost 1
     assert dtw_cost(seq([0, 2]), seq([0, 1, 2])) == 1.0
+
+
+def test_cost_matrix_matches_direct_distances():
+    rng = np.random.default_rng(2)
+    a, b = rng.normal(size=(7, 15, 3)), rng.normal(size=(5, 15, 3))
+    direct = np.linalg.norm(a[:, None] - b[None], axis=-1).mean(axis=-1)
+    np.testing.assert_allclose(cost_matrix(a, b), direct, atol=1e-9)
 
 
 def test_matches_the_textbook_recursion():
@@ -71,3 +87,21 @@ def test_bad_inputs_are_rejected():
         episode_metrics(np.zeros((3, 15, 3)), np.zeros((4, 15, 3)), 10)
     with pytest.raises(ValueError, match="non-empty"):
         dtw_cost(np.zeros((0, 15, 3)), np.zeros((3, 15, 3)))
+
+
+def test_running_dtw_equals_the_batch_computation():
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(40, 15, 3))
+    b = a + rng.normal(scale=0.3, size=a.shape)
+    b[10:20] = b[5:15]  # a stretch out of step
+    run = RunningDTW(50, (15, 3))
+    for k in range(len(a)):
+        run.append(a[k], b[k])
+        assert run.cost == pytest.approx(dtw_cost(a[: k + 1], b[: k + 1]), rel=1e-12)
+    want = episode_metrics(a, b, size=50)
+    got = running_metrics(run, 50)
+    assert got["dtw_cost"] == pytest.approx(want["dtw_cost"], rel=1e-12)
+    assert got["pose_error"] == pytest.approx(want["pose_error"], rel=1e-12)
+    with pytest.raises(ValueError, match="holds 50"):
+        for _ in range(11):
+            run.append(a[0], b[0])
