@@ -9,7 +9,7 @@ from dataclasses import dataclass
 from datetime import datetime, timedelta
 from typing import Any
 
-from sqlalchemy import delete, func, select, update
+from sqlalchemy import func, select, update
 from sqlalchemy.orm import Session
 
 from backend.models import (
@@ -21,7 +21,6 @@ from backend.models import (
     TERMINAL_STATES,
     Job,
     JobEvent,
-    Metric,
     Worker,
     utcnow,
 )
@@ -207,11 +206,6 @@ def requeue_running(s: Session, job_id: int, worker_id: str | None, reason: str)
         attempt = s.scalar(select(Job.attempts).where(Job.id == job_id)) or 0
         add_event(s, job_id, "requeued", reason, attempt)
     return bool(done)
-
-
-def forget_metrics_after(s: Session, job_id: int, step: int) -> int:
-    """Rows past the checkpoint a run resumes from will be logged again by the new attempt."""
-    return s.execute(delete(Metric).where(Metric.job_id == job_id, Metric.step > step)).rowcount
 
 
 def reconcile_lost_runs(s: Session, stale_after_s: float, now: datetime | None = None) -> list[int]:

@@ -158,6 +158,25 @@ class Metric(Base):
     value: Mapped[float] = mapped_column(Float)
 
 
+class MetricRollup(Base):
+    """Sums of a series' rows over aligned step buckets [bucket * width, (bucket + 1) * width),
+    kept by the ingest (backend.metricstore), so a long series is read at max_points from
+    thousands of rows instead of millions."""
+
+    __tablename__ = "metric_rollups"
+
+    job_id: Mapped[int] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), primary_key=True)
+    name: Mapped[str] = mapped_column(String(200), primary_key=True)
+    width: Mapped[int] = mapped_column(primary_key=True)
+    bucket: Mapped[int] = mapped_column(BigInteger, primary_key=True)
+    count: Mapped[int] = mapped_column(BigInteger)
+    sum_step: Mapped[float] = mapped_column(Float)
+    sum_wall: Mapped[float] = mapped_column(Float)
+    sum_value: Mapped[float] = mapped_column(Float)
+    min_value: Mapped[float] = mapped_column(Float)
+    max_value: Mapped[float] = mapped_column(Float)
+
+
 class Clip(Base):
     __tablename__ = "clips"
     __table_args__ = (UniqueConstraint("job_id", "name", name="uq_clips_job_name"),)

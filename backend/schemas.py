@@ -137,6 +137,7 @@ class MetricSeries(BaseModel):
     value: list[float] = Field(description="bucket mean when downsampled")
     min: list[float]
     max: list[float]
+    n: list[int] = Field(description="rows in each point's bucket (1 when not downsampled)")
 
 
 class MetricsOut(BaseModel):

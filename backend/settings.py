@@ -34,6 +34,9 @@ class Settings(BaseSettings):
     cancel_grace_s: float = Field(30.0, ge=0, description="SIGTERM -> SIGKILL of the job's group")
     max_attempts: int = Field(3, ge=1)
     worker_concurrency: int = Field(1, ge=1)
+    eval_clips: bool = Field(True, description="render a clip at each checkpoint of `train`")
+    eval_clip_seconds: float = Field(5.0, gt=0, le=120)
+    eval_clip_timeout_s: float = Field(600.0, gt=0)
     # longer than any job may run: Redis must never redeliver the message of a running job
     visibility_timeout_s: int = 30 * 24 * 3600
 

@@ -32,6 +32,7 @@ from backend import lifecycle  # noqa: E402
 from backend.app import create_app  # noqa: E402
 from backend.auth import create_token  # noqa: E402
 from backend.db import Database  # noqa: E402
+from backend.metricstore import insert_metrics  # noqa: E402
 from backend.models import TERMINAL_STATES, Job, Metric  # noqa: E402
 from backend.queue import JobQueue  # noqa: E402
 from backend.settings import Settings  # noqa: E402
@@ -42,7 +43,7 @@ from backend.testing import (  # noqa: E402
     start_worker,
     wait_for,
 )
-from worker.ingest import RunIngest, insert_metrics  # noqa: E402
+from worker.ingest import RunIngest  # noqa: E402
 
 
 def pct(values: list[float], q: float) -> float:

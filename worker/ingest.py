@@ -15,14 +15,13 @@ from pathlib import Path
 from typing import Any
 
 from sqlalchemy import select
-from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 
 from backend.db import Database
-from backend.models import Checkpoint, Clip, Job, Metric
+from backend.metricstore import insert_metrics
+from backend.models import Checkpoint, Clip, Job
 from worker.mp4 import is_complete_mp4
 
 CHECKPOINT_NAME = re.compile(r"^ckpt_(\d+)\.pt$")
-BATCH_ROWS = 5000
 
 
 def checkpoint_step(filename: str) -> int | None:
@@ -50,47 +49,6 @@ def metric_rows(job_id: int, row: dict[str, Any]) -> list[dict[str, Any]]:
                 }
             )
     return out
-
-
-def insert_metrics(db: Database, rows: list[dict[str, Any]]) -> None:
-    """Batched insert in one transaction that keeps the first row of each (job, name, step);
-    row ids follow the order of `rows` (the live stream's event order)."""
-    if not rows:
-        return
-    if not db.is_sqlite:
-        _copy_metrics(db, rows)
-        return
-    stmt = sqlite_insert(Metric).on_conflict_do_nothing(index_elements=["job_id", "name", "step"])
-    with db.session() as s:
-        for i in range(0, len(rows), BATCH_ROWS):
-            s.execute(stmt, rows[i : i + BATCH_ROWS])
-
-
-def _copy_metrics(db: Database, rows: list[dict[str, Any]]) -> None:
-    """PostgreSQL: COPY into a session-local staging table, then one INSERT ... SELECT ...
-    ON CONFLICT DO NOTHING (several times faster than multi-row VALUES)."""
-    with db.session() as s:
-        conn = s.connection()
-        cur = conn.connection.driver_connection.cursor()
-        # Metric rows can be re-read from the run's metrics.jsonl, so their commit need not
-        # wait for the WAL flush (the jobs table's transitions still do).
-        cur.execute("SET LOCAL synchronous_commit = off")
-        if not conn.connection.info.get("metrics_staging"):
-            cur.execute(
-                "CREATE TEMP TABLE IF NOT EXISTS metrics_staging (seq int, job_id int, name text,"
-                " step bigint, wall_time float8, value float8) ON COMMIT DELETE ROWS"
-            )
-            conn.connection.info["metrics_staging"] = True
-        with cur.copy(
-            "COPY metrics_staging (seq, job_id, name, step, wall_time, value) FROM STDIN"
-        ) as copy:
-            for seq, r in enumerate(rows):
-                copy.write_row((seq, r["job_id"], r["name"], r["step"], r["wall_time"], r["value"]))
-        cur.execute(
-            "INSERT INTO metrics (job_id, name, step, wall_time, value)"
-            " SELECT job_id, name, step, wall_time, value FROM metrics_staging ORDER BY seq"
-            " ON CONFLICT (job_id, name, step) DO NOTHING"
-        )
 
 
 class RunIngest:

@@ -7,12 +7,10 @@ killed at once. The child dies with this process (PR_SET_PDEATHSIG), so a worker
 with -9 leaves no run behind writing into a directory that a new attempt resumes from.
 """
 
-import ctypes
 import logging
 import os
 import signal
 import subprocess
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,42 +19,17 @@ from sqlalchemy import select
 
 from backend import lifecycle
 from backend.db import Database
+from backend.metricstore import forget_metrics_after
 from backend.models import CANCELLED, FAILED, SUCCEEDED, Checkpoint, Job
 from backend.queue import JobQueue
 from backend.settings import Settings
 from mimic.jobs import RunDir
 from mimic.jobs.runner import EXIT_BAD_CONFIG, EXIT_OK, EXIT_STOPPED
+from worker.evalclips import EvalClips
 from worker.ingest import RunIngest, checkpoint_step, log_tail, read_progress, read_result
+from worker.processes import die_with_parent, is_run_of, kill_group, mimic_command
 
 log = logging.getLogger("mimiclab.worker")
-PR_SET_PDEATHSIG = 1
-
-
-def _die_with_parent() -> None:
-    ctypes.CDLL("libc.so.6", use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-
-
-def mimic_command() -> list[str]:
-    script = Path(sys.executable).with_name("mimic")
-    if script.exists():
-        return [str(script)]
-    return [sys.executable, "-c", "import sys; from mimic.cli import main; sys.exit(main())"]
-
-
-def kill_group(pgid: int, sig: int) -> None:
-    try:
-        os.killpg(pgid, sig)
-    except (ProcessLookupError, PermissionError):
-        pass
-
-
-def _is_run_of(pid: int, run_dir: Path) -> bool:
-    """Whether pid is still a `mimic job run` of this directory (pids get reused)."""
-    try:
-        cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
-    except OSError:
-        return False
-    return b"run" in cmd and str(run_dir).encode() in cmd
 
 
 @dataclass
@@ -81,13 +54,13 @@ class Supervisor:
                 return None
             prev_pid, kind, config = job.pid, job.kind, dict(job.config)
         run_dir = self.settings.runs_dir / str(job_id)
-        if prev_pid and _is_run_of(prev_pid, run_dir):
+        if prev_pid and is_run_of(prev_pid, run_dir):
             kill_group(prev_pid, signal.SIGKILL)  # an earlier attempt on this host lingers
         resume_step = self._prepare(job_id, run_dir, kind, config)
         if resume_step:
             with self.db.session() as s:
                 lifecycle.add_event(s, job_id, "resumed", f"from checkpoint step {resume_step}")
-        return self._supervise(job_id, run_dir)
+        return self._supervise(job_id, run_dir, kind)
 
     def _prepare(self, job_id: int, path: Path, kind: str, config: dict) -> int:
         """Write the job file, restore the newest checkpoint from the database when this
@@ -111,12 +84,20 @@ class Supervisor:
                 rd.mark_latest(target)
                 step = newest.step
             step = step or 0
-            lifecycle.forget_metrics_after(s, job_id, step)
+            forget_metrics_after(s, job_id, step)
         rd.truncate_metrics_after(step)
         return step
 
-    def _supervise(self, job_id: int, run_dir: Path) -> str | None:
+    def _supervise(self, job_id: int, run_dir: Path, kind: str) -> str | None:
         ingest = RunIngest(self.db, job_id, run_dir)
+        clips = None
+        if kind == "train" and self.settings.eval_clips:
+            clips = EvalClips(
+                run_dir,
+                mimic_command(),
+                self.settings.eval_clip_seconds,
+                self.settings.eval_clip_timeout_s,
+            )
         log_path = run_dir / "log.txt"
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         with log_path.open("ab") as log_file:
@@ -126,7 +107,7 @@ class Supervisor:
                 stdout=log_file,
                 stderr=subprocess.STDOUT,
                 start_new_session=True,  # its own process group: signals reach all of it
-                preexec_fn=_die_with_parent,
+                preexec_fn=die_with_parent,
                 env=env,
             )
         stop = Stop()
@@ -143,13 +124,20 @@ class Supervisor:
                     proc.wait()
                     return None
                 ingest.poll()
-                if rc is not None:
-                    break
-                self._obey(proc, pulse, stop)
+                if rc is None:
+                    self._obey(proc, pulse, stop)
+                    if clips is not None and stop.reason is None:
+                        clips.poll()
+                elif not (
+                    rc == EXIT_OK and clips is not None and not pulse.cancel and clips.poll()
+                ):
+                    break  # (a finished training run first gets its final checkpoint's clip)
                 time.sleep(self.settings.poll_interval_s)
         finally:
             kill_group(proc.pid, signal.SIGKILL)  # whatever the run left in its group
             proc.wait()
+            if clips is not None:
+                clips.kill()
         ingest.poll(final=True)
         return self._conclude(job_id, run_dir, rc, stop)
 

@@ -6,11 +6,11 @@ import threading
 import time
 
 import numpy as np
-from sqlalchemy import update
+from sqlalchemy import text, update
 
 from backend import lifecycle
+from backend.metricstore import ROLLUP_WIDTHS, forget_metrics_after, insert_metrics
 from backend.models import Job
-from worker.ingest import insert_metrics
 
 
 def make_job(svc, state: str = "running") -> int:
@@ -28,27 +28,41 @@ def rows(job_id, steps, name="loss", f=lambda k: float(k)):
     ]
 
 
+def check_buckets(series, steps, values) -> None:
+    """Points are runs of consecutive rows in step order, n rows each: their stats must be
+    exactly those of the rows they cover."""
+    i = 0
+    for k, n in enumerate(series["n"]):
+        v, st = values[i : i + n], steps[i : i + n]
+        assert np.isclose(series["value"][k], v.mean()), k
+        assert series["min"][k] == v.min() and series["max"][k] == v.max(), k
+        assert np.isclose(series["step"][k], st.mean()), k
+        i += n
+    assert i == len(values) == series["count"]
+
+
+def query(svc, job_id, **params):
+    r = svc.get(f"/api/jobs/{job_id}/metrics", params={"names": "loss", **params})
+    assert r.status_code == 200, r.text
+    return r.json()["series"][0]
+
+
 def test_query_downsamples_to_max_points_with_exact_bucket_stats(service):
     job_id = make_job(service)
-    steps = np.arange(1, 10_001)
+    steps = np.arange(1, 20_001)
     values = np.sin(steps / 300.0) * 5 + steps / 1000.0
     insert_metrics(service.db, rows(job_id, steps, f=lambda k: float(values[k - 1])))
     insert_metrics(service.db, rows(job_id, range(1, 51), name="reward"))
-    r = service.get(f"/api/jobs/{job_id}/metrics", params={"names": "loss", "max_points": 100})
-    (series,) = r.json()["series"]
-    assert series["count"] == 10_000 and series["downsampled"]
-    assert len(series["value"]) == 100
-    # bucket b holds steps with floor((step - 1) * 100 / 10000) == b: 100 steps each
-    b = 37
-    sel = values[b * 100 : (b + 1) * 100]
-    assert np.isclose(series["value"][b], sel.mean())
-    assert np.isclose(series["min"][b], sel.min()) and np.isclose(series["max"][b], sel.max())
-    assert np.isclose(series["step"][b], steps[b * 100 : (b + 1) * 100].mean())
-    # a range small enough comes back raw
-    r = service.get(
-        f"/api/jobs/{job_id}/metrics", params={"names": "loss", "start": 101, "end": 150}
-    )
-    (raw,) = r.json()["series"]
+    for params, sel in [
+        ({"max_points": 100}, slice(None)),  # from the rollups
+        ({"max_points": 1000}, slice(None)),  # from the raw rows (span < 64 * max_points)
+        ({"max_points": 50, "start": 1001, "end": 9500}, slice(1000, 9500)),  # ragged ends
+        ({"max_points": 7, "start": 33, "end": 19_999}, slice(32, 19_999)),
+    ]:
+        series = query(service, job_id, **params)
+        assert series["downsampled"] and 0 < len(series["value"]) <= params["max_points"]
+        check_buckets(series, steps[sel], values[sel])
+    raw = query(service, job_id, start=101, end=150)
     assert not raw["downsampled"] and raw["step"] == list(range(101, 151))
     assert np.allclose(raw["value"], values[100:150])
     # every series when names is left out; max_points is bounded
@@ -56,11 +70,36 @@ def test_query_downsamples_to_max_points_with_exact_bucket_stats(service):
     assert names == ["loss", "reward"]
     counts = service.get(f"/api/jobs/{job_id}/metric-names").json()
     assert counts == [
-        {"name": "loss", "count": 10_000, "last_step": 10_000},
+        {"name": "loss", "count": 20_000, "last_step": 20_000},
         {"name": "reward", "count": 50, "last_step": 50},
     ]
     bad = service.get(f"/api/jobs/{job_id}/metrics", params={"max_points": 0})
     assert bad.status_code == 422
+
+
+def test_rollups_follow_a_resume_that_rewrites_steps(service):
+    job_id = make_job(service)
+    insert_metrics(service.db, rows(job_id, range(1, 10_001)))
+    with service.db.session() as s:
+        assert forget_metrics_after(s, job_id, 5000) == 5000
+    insert_metrics(service.db, rows(job_id, range(5001, 10_001), f=lambda k: -float(k)))
+    steps = np.arange(1, 10_001)
+    values = np.where(steps <= 5000, steps, -steps).astype(float)
+    check_buckets(query(service, job_id, max_points=100), steps, values)
+    with service.db.session() as s:  # the rollups equal a recount from the rows
+        stored = s.execute(
+            text(
+                "SELECT width, bucket, count, sum_value, min_value, max_value"
+                " FROM metric_rollups WHERE job_id = :j ORDER BY width, bucket"
+            ),
+            {"j": job_id},
+        ).all()
+    expected = []
+    for w in ROLLUP_WIDTHS:
+        for b in sorted(set(steps // w)):
+            v = values[steps // w == b]
+            expected.append((w, b, len(v), v.sum(), v.min(), v.max()))
+    assert [tuple(r) for r in stored] == expected
 
 
 def test_duplicate_steps_are_stored_once(service):

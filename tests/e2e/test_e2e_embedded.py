@@ -141,7 +141,14 @@ def test_tiny_train_job_runs_through_the_service(served):
     assert job["state"] == "succeeded", job["error"]
     names = {m["name"] for m in served.http.get(f"/api/jobs/{job_id}/metric-names").json()}
     assert names, "a training run logs metrics"
-    assert served.http.get(f"/api/jobs/{job_id}/checkpoints").json()
+    ckpts = served.http.get(f"/api/jobs/{job_id}/checkpoints").json()
+    assert ckpts
+    # the worker rendered an evaluation clip of (at least) the final checkpoint
+    clips = {c["name"]: c for c in served.http.get(f"/api/jobs/{job_id}/clips").json()}
+    final = f"eval_{ckpts[-1]['step']:08d}"
+    assert final in clips, clips
+    video = served.http.get(clips[final]["video_url"]).content
+    assert video[4:8] == b"ftyp" and clips[final]["poster_url"]
 
 
 def test_dashboard_shows_a_finished_job_in_chromium(served):
