@@ -17,7 +17,7 @@ from pathlib import Path
 
 from sqlalchemy import select
 
-from backend import lifecycle
+from backend import lifecycle, references
 from backend.db import Database
 from backend.metricstore import forget_metrics_after
 from backend.models import CANCELLED, FAILED, SUCCEEDED, Checkpoint, Job
@@ -67,6 +67,8 @@ class Supervisor:
         host lacks it, and cut metrics past it (here and in the database)."""
         rd = RunDir(path)
         rd.write_job(kind, config)
+        with self.db.session() as s:
+            references.materialize(s, config)
         local = rd.latest_checkpoint()
         step = checkpoint_step(local.name) if local else None
         with self.db.session() as s:

@@ -9,7 +9,7 @@ from pydantic import ValidationError
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session
 
-from backend import lifecycle
+from backend import lifecycle, references
 from backend.deps import AppSettings, DbSession, Queue, job_or_404
 from backend.models import Experiment, Job, JobEvent, utcnow
 from backend.schemas import (
@@ -25,6 +25,7 @@ from backend.schemas import (
     Progress,
     RowId,
 )
+from backend.settings import Settings
 from mimic.jobs import job_kinds
 
 router = APIRouter(tags=["jobs"])
@@ -52,12 +53,20 @@ def validation_detail(e: ValidationError, prefix: tuple[str, ...]) -> list[dict[
     return errors
 
 
-def validated_config(kind: str, config: dict[str, Any]) -> dict[str, Any]:
-    """The resolved config (defaults filled in); 422 naming the field otherwise."""
+def validated_config(
+    s: Session, settings: Settings, kind: str, config: dict[str, Any]
+) -> dict[str, Any]:
+    """The resolved config (references to stored artifacts made files, defaults filled in);
+    422 naming the field otherwise."""
     kinds = job_kinds()
     if kind not in kinds:
         msg = f"unknown job kind {kind!r}; known kinds: {', '.join(kinds)}"
         raise HTTPException(422, [{"loc": ["body", "kind"], "msg": msg, "type": "value_error"}])
+    try:
+        config = references.resolve(s, settings.home, config)
+    except references.UnknownReference as e:
+        loc = ["body", "config", *e.loc]
+        raise HTTPException(422, [{"loc": loc, "msg": e.msg, "type": "value_error"}]) from None
     try:
         model = kinds[kind].config_model.model_validate(config)
     except ValidationError as e:
@@ -94,7 +103,7 @@ def list_kinds() -> list[KindOut]:
 
 @router.post("/jobs", status_code=201, responses={422: {"description": "invalid kind or config"}})
 def submit_job(body: JobSubmit, s: DbSession, settings: AppSettings, queue: Queue) -> JobOut:
-    config = validated_config(body.kind, body.config)
+    config = validated_config(s, settings, body.kind, body.config)
     check_experiment(s, body.experiment_id)
     job = lifecycle.create_job(
         s,
@@ -179,7 +188,7 @@ def clone_job(
     job_id: RowId, body: JobClone, s: DbSession, settings: AppSettings, queue: Queue
 ) -> JobOut:
     source = job_or_404(s, job_id)
-    config = validated_config(source.kind, merge(source.config, body.overrides))
+    config = validated_config(s, settings, source.kind, merge(source.config, body.overrides))
     experiment_id = body.experiment_id if body.experiment_id is not None else source.experiment_id
     check_experiment(s, experiment_id)
     job = lifecycle.create_job(

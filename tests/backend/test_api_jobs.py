@@ -114,3 +114,25 @@ def test_kinds_publish_their_json_schema(service):
         props["width"]["multipleOf"] == 2
         and "motion" in kinds["render"]["config_schema"]["required"]
     )
+
+
+def test_configs_may_reference_uploaded_motions_and_checkpoints(service):
+    from mimic.motion import motion_path
+
+    text = motion_path("jump").read_bytes()
+    assert service.post("/api/motions", files={"file": ("myjump.txt", text)}).status_code == 201
+    r = service.post("/api/jobs", {"kind": "render", "config": {"motion": "upload:myjump"}})
+    assert r.status_code == 201, r.text
+    path = r.json()["config"]["motion"]
+    assert path.endswith(".txt") and "/artifacts/motions/" in path
+    assert open(path, "rb").read() == text
+    for config, msg in [
+        ({"motion": "upload:nosuch"}, "no uploaded motion named 'nosuch'"),
+        ({"motion": "job:1"}, "job 1 has no checkpoint"),
+        ({"motion": "checkpoint:abc"}, "no checkpoint 'abc'"),
+    ]:
+        bad = service.post("/api/jobs", {"kind": "render", "config": config})
+        assert bad.status_code == 422
+        (err,) = bad.json()["detail"]
+        assert err["loc"] == ["body", "config", "motion"] and err["msg"] == msg
+    assert count_jobs(service) == 1

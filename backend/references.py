@@ -1,0 +1,99 @@
+"""References to stored artifacts inside a job's config, turned into files a run can open.
+
+    "upload:NAME"     an uploaded motion clip
+    "checkpoint:ID"   a stored checkpoint (its opaque id)
+    "job:ID"          the newest checkpoint of job ID
+
+At submit the API writes the artifact to $MIMICLAB_HOME/artifacts/<kind>/<id><suffix> and puts
+that path in the config, so the engine's validators see a real file. A worker on another host
+(another disk) writes any such file it lacks from the database before the run starts.
+"""
+
+import re
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy import select
+from sqlalchemy.orm import Session
+
+from backend.models import Checkpoint, MotionUpload
+
+REFERENCE = re.compile(r"^(upload|checkpoint|job):(.+)$")
+ARTIFACT = re.compile(r"/artifacts/(motions|checkpoints)/([0-9a-f]{32})\.(txt|pt)$")
+
+
+class UnknownReference(ValueError):
+    def __init__(self, loc: list, msg: str):
+        super().__init__(msg)
+        self.loc, self.msg = loc, msg
+
+
+def _write(path: Path, data: bytes) -> None:
+    if path.exists():
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_bytes(data)
+    tmp.replace(path)
+
+
+def _resolve_one(s: Session, home: Path, loc: list, kind: str, key: str) -> str:
+    if kind == "upload":
+        upload = s.scalar(select(MotionUpload).where(MotionUpload.name == key))
+        if upload is None:
+            raise UnknownReference(loc, f"no uploaded motion named {key!r}")
+        path = home / "artifacts" / "motions" / f"{upload.id}.txt"
+        _write(path, upload.text.encode())
+        return str(path)
+    if kind == "job":
+        if not key.isdigit():
+            raise UnknownReference(loc, f"job:{key}: expected a job id")
+        ckpt = s.scalar(
+            select(Checkpoint)
+            .where(Checkpoint.job_id == int(key))
+            .order_by(Checkpoint.step.desc())
+            .limit(1)
+        )
+        if ckpt is None:
+            raise UnknownReference(loc, f"job {key} has no checkpoint")
+    else:
+        ckpt = s.get(Checkpoint, key) if re.fullmatch(r"[0-9a-f]{32}", key) else None
+        if ckpt is None:
+            raise UnknownReference(loc, f"no checkpoint {key!r}")
+    path = home / "artifacts" / "checkpoints" / f"{ckpt.id}.pt"
+    _write(path, ckpt.data)
+    return str(path)
+
+
+def resolve(s: Session, home: Path, config: Any, loc: list | None = None) -> Any:
+    """The config with every reference replaced by its file's path."""
+    loc = loc or []
+    if isinstance(config, dict):
+        return {k: resolve(s, home, v, [*loc, k]) for k, v in config.items()}
+    if isinstance(config, list):
+        return [resolve(s, home, v, [*loc, i]) for i, v in enumerate(config)]
+    if isinstance(config, str) and (m := REFERENCE.match(config)):
+        return _resolve_one(s, home, loc, m.group(1), m.group(2))
+    return config
+
+
+def materialize(s: Session, config: Any) -> None:
+    """Write every artifact file the config names that this host lacks."""
+    if isinstance(config, dict):
+        for v in config.values():
+            materialize(s, v)
+    elif isinstance(config, list):
+        for v in config:
+            materialize(s, v)
+    elif isinstance(config, str) and (m := ARTIFACT.search(config)):
+        path = Path(config)
+        if path.exists():
+            return
+        if m.group(1) == "motions":
+            upload = s.get(MotionUpload, m.group(2))
+            if upload is not None:
+                _write(path, upload.text.encode())
+        else:
+            ckpt = s.get(Checkpoint, m.group(2))
+            if ckpt is not None:
+                _write(path, ckpt.data)
