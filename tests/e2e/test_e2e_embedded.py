@@ -149,6 +149,23 @@ def test_tiny_train_job_runs_through_the_service(served):
     assert final in clips, clips
     video = served.http.get(clips[final]["video_url"]).content
     assert video[4:8] == b"ftyp" and clips[final]["poster_url"]
+    # and an evaluate job of that run, by reference to the job
+    ev = served.submit("evaluate", {"source": f"job:{job_id}", "episodes": 1})
+    job = served.wait(ev, {"succeeded", "failed"}, timeout=300)
+    assert job["state"] == "succeeded", job["error"]
+    assert job["result"]["checkpoint"].endswith(f"{ckpts[-1]['id']}.pt")
+
+
+def test_render_of_an_uploaded_motion(served):
+    text = (REPO / "motions" / "humanoid3d_jump.txt").read_bytes()
+    r = served.http.post("/api/motions", files={"file": ("e2ejump.txt", text)})
+    assert r.status_code == 201, r.text
+    job_id = served.submit(
+        "render", {"motion": "upload:e2ejump", "seconds": 0.5, "width": 32, "height": 32}
+    )
+    job = served.wait(job_id, {"succeeded", "failed"})
+    assert job["state"] == "succeeded", job["error"]
+    assert len(served.http.get(f"/api/jobs/{job_id}/clips").json()) == 1
 
 
 def test_dashboard_shows_a_finished_job_in_chromium(served):
