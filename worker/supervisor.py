@@ -166,7 +166,7 @@ class Supervisor:
         elif stop.reason == "cancel":
             how = "killed after the grace period" if stop.killed else f"stopped{at}"
             state, error, msg = CANCELLED, None, how
-        elif stop.reason == "interrupted" and rc == EXIT_STOPPED:
+        elif stop.reason == "interrupted" and (rc == EXIT_STOPPED or stop.killed):
             with self.db.session() as s:
                 lifecycle.requeue_running(
                     s, job_id, self.worker_id, f"interrupted (worker stopping or broker lost){at}"

@@ -69,3 +69,22 @@ def test_worker_killed_mid_job_resumes_from_checkpoint(redis_pg_stack, tmp_path)
     reference = RunDir(tmp_path / "reference")
     run(SyntheticConfig(**SYNTHETIC), JobContext(reference))
     assert np.array_equal(got, [r["loss"] for r in reference.read_metrics()])
+
+
+def test_worker_shutdown_checkpoints_and_requeues_the_running_job(redis_pg_stack):
+    stack = redis_pg_stack
+    first = stack.start_worker()
+    job_id = stack.submit("synthetic", SYNTHETIC)
+    stack.wait_state(job_id, {"running"})
+    stack.wait_checkpoint(job_id)
+    first.stop(timeout=60)  # SIGTERM: Celery's warm shutdown
+    assert first.popen.returncode == 0, first.tail()
+    job = stack.job(job_id)
+    assert job["state"] == "queued", job
+    requeued = [e for e in job["events"] if e["type"] == "requeued"]
+    assert requeued and "worker stopping" in requeued[-1]["message"]
+    assert not processes_mentioning(str(stack.home / "runs" / str(job_id)))
+    stack.start_worker()
+    job = stack.wait_state(job_id, {"succeeded", "failed"})
+    assert job["state"] == "succeeded" and job["attempts"] == 2, job
+    assert metric_steps(stack, job_id) == list(range(1, SYNTHETIC["steps"] + 1))
