@@ -7,7 +7,9 @@ Prints, from one run on one machine, env steps per second of
 3. the same env in a 2-worker gymnasium AsyncVectorEnv;
 4. pybullet 3.2.7's DeepMimic walk env (30 Hz policy, 8 substeps of 1/240 s, random actions
    within its action bounds), built directly because pybullet_envs/__init__ imports old gym;
-and the ratios the targets are stated in. Run: .venv/bin/python bench/env_throughput.py
+and the ratios the targets are stated in, with the parallel speed-up two processes of plain
+Python work get at the same time (shared machines rarely offer both cores).
+Run: .venv/bin/python bench/env_throughput.py
 """
 
 import argparse
@@ -75,6 +77,26 @@ def imitate_vector(steps: int, workers: int, seed: int) -> float:
     return n * workers / elapsed
 
 
+def _busy(n: int) -> float:
+    t0 = time.perf_counter()
+    x = 0
+    for i in range(n):
+        x += i * i
+    return time.perf_counter() - t0
+
+
+def parallel_capacity(n: int = 3_000_000) -> float:
+    """How many times one process's throughput two processes of plain Python work get now:
+    the ceiling for any 2-worker speed-up on this machine at this load."""
+    import multiprocessing as mp
+
+    one = _busy(n)
+    t0 = time.perf_counter()
+    with mp.get_context("fork").Pool(2) as pool:
+        pool.map(_busy, [n, n])
+    return 2 * one / (time.perf_counter() - t0)
+
+
 def pybullet_walk(steps: int, seed: int) -> float:
     # pybullet_envs/__init__.py imports the old gym: stand in a bare package module.
     import importlib.util
@@ -126,6 +148,7 @@ def main() -> None:
     step_rate, bound = physics_bound(env, recorded)
     vector = imitate_vector(args.steps, 2, args.seed)
     bullet = pybullet_walk(args.steps, args.seed)
+    capacity = parallel_capacity()
 
     rows = [
         ("HumanoidImitate-v0, walk, random actions, 1 process", single),
@@ -140,6 +163,7 @@ def main() -> None:
     print(f"one process / pybullet            {single / bullet:6.2f}x   (target >= 4)")
     print(f"env time / physics time           {bound / single:6.2f}    (target <= 1.25)")
     print(f"2-worker vector / one process     {vector / single:6.2f}x   (target >= 1.8)")
+    print(f"2 processes of plain Python work  {capacity:6.2f}x   (what the machine allows now)")
     print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}")
 
 

@@ -34,7 +34,8 @@ from mimic.envs.rendering import EnvRenderer, HumanViewer
 from mimic.envs.reset_options import ResetOptions, perturb, start_time
 from mimic.envs.simulated import SimulatedCharacter
 from mimic.envs.state_map import StateMap
-from mimic.eval import RunningDTW, buffer_size, pose_sample, running_metrics
+from mimic.eval import buffer_size
+from mimic.eval.pose_error import MISSING_STEP_COST
 from mimic.motion import Motion, load_motion, motion_path
 from mimic.render import RenderSettings
 
@@ -153,6 +154,10 @@ class HumanoidEnv(gym.Env, EzPickle):
             dtype=np.float32,
         )
         self._dtw_size = buffer_size(self.horizon, self.control_hz)
+        # the episode's running DTW (step_kernel.dtw_append): D and both pose-sample series
+        self._dtw = np.full((self.horizon_steps + 2, self.horizon_steps + 2), np.inf)
+        self._dtw[0, 0] = 0.0
+        self._dtw_samples = np.zeros((2, self.horizon_steps + 1, sk.num_joints, 3))
         # per step: AMP blocks of this and the previous state, imitation error terms
         self._amp_cur, self._amp_prev = np.zeros(113), np.zeros(113)
         self._errors = np.zeros(len(step_kernel.ERRORS))
@@ -276,7 +281,11 @@ class HumanoidEnv(gym.Env, EzPickle):
         info = self._base_info(valid, fallen, amp_obs)
         info.update(terms)
         if (terminated or truncated) and self.episode_metrics:
-            info.update(running_metrics(self._dtw, self._dtw_size))
+            n = self._k + 1  # samples, the reset's included
+            info["dtw_cost"] = float(self._dtw[n, n]) + MISSING_STEP_COST * max(
+                0, self._dtw_size - n
+            )
+            info["pose_error"] = self._aligned_cost / n
         if self.render_mode == "human":
             self.render()
         return self._observation(), float(reward), terminated, truncated, info
@@ -289,13 +298,15 @@ class HumanoidEnv(gym.Env, EzPickle):
         return bool(self._sim.peak_velocity <= termination.VELOCITY_LIMIT)  # False for NaN
 
     def _record_joints(self) -> None:
-        """Pose samples of character and reference for the episode's DTW metrics."""
+        """Pose samples of character and reference into the episode's running DTW."""
         if not self.episode_metrics:
             return
         if self._k == 0:
-            self._dtw = RunningDTW(self.horizon_steps + 1, (self.character.skeleton.num_joints, 3))
-        ref = self._ref.row(self._k)[step_kernel.REF_JOINT_POS :].reshape(-1, 3)
-        self._dtw.append(pose_sample(self._sim.joint_pos), pose_sample(ref + self._offset))
+            self._aligned_cost = 0.0
+        self._aligned_cost += step_kernel.dtw_append(
+            self._dtw, self._dtw_samples[0], self._dtw_samples[1], self._k,
+            self._sim.joint_pos, self._ref.row(self._k), self._offset,
+        )  # fmt: skip
 
     def _imitation_errors(self) -> dict[str, float]:
         self._sim.imitation_errors(self._ref.row(self._k), self._offset, self._errors)

@@ -280,6 +280,51 @@ def expmap_targets(action, mean, half_range, spherical, revolute, ctrl):
         ctrl[k] = mean[k] + min(max(action[k], -1.0), 1.0) * half_range[k]
 
 
+@njit(cache=True)
+def _frame_cost(a, b):
+    """Mean over entries of the Euclidean distance between two pose samples (J, 3)."""
+    total = 0.0
+    for j in range(a.shape[0]):
+        total += math.sqrt(
+            (a[j, 0] - b[j, 0]) ** 2 + (a[j, 1] - b[j, 1]) ** 2 + (a[j, 2] - b[j, 2]) ** 2
+        )
+    return total / a.shape[0]
+
+
+@njit(cache=True)
+def _pose_sample(joints, height_offset, out):
+    """mimic.eval.pose_sample: (0, root height, 0), then joint origins minus the root."""
+    out[0, 0], out[0, 1], out[0, 2] = 0.0, joints[0, 1] + height_offset, 0.0
+    for j in range(1, joints.shape[0]):
+        for i in range(3):
+            out[j, i] = joints[j, i] - joints[0, i]
+
+
+@njit(cache=True)
+def dtw_append(d, sim_samples, ref_samples, k, sim_joints, ref, offset):
+    """Add step k's pose samples to the running DTW of the episode (mimic.eval.dtw):
+    column k+1 (earlier simulated samples against the new reference one), then row k+1 (the
+    new simulated sample against every reference one). D's row and column 0 stay as set once:
+    D[0, 0] = 0, the rest ∞. Returns the time-aligned frame cost of step k."""
+    n = sim_joints.shape[0]
+    _pose_sample(sim_joints, 0.0, sim_samples[k])
+    _pose_sample(
+        ref[REF_JOINT_POS : REF_JOINT_POS + 3 * n].reshape(n, 3), offset[1], ref_samples[k]
+    )
+    up = np.inf
+    for i in range(k):
+        up = _frame_cost(sim_samples[i], ref_samples[k]) + min(d[i, k], d[i + 1, k], up)
+        d[i + 1, k + 1] = up
+    left = np.inf
+    aligned = 0.0
+    for j in range(k + 1):
+        c = _frame_cost(sim_samples[k], ref_samples[j])
+        left = c + min(d[k, j], d[k, j + 1], left)
+        d[k + 1, j + 1] = left
+        aligned = c
+    return aligned
+
+
 def reference_rows(state, end_effector_features) -> np.ndarray:
     """(N, REF_ROW) rows of a batch of reference CharacterStates, in the layout above."""
     n = state.joint_pos.shape[0]

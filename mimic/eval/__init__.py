@@ -1,15 +1,13 @@
 """Evaluation metrics in numpy (no MuJoCo, no torch): DTW cost and pose error (spec §12)."""
 
-from mimic.eval.dtw import RunningDTW, cost_matrix, dtw_cost, frame_costs
-from mimic.eval.pose_error import buffer_size, episode_metrics, pose_sample, running_metrics
+from mimic.eval.dtw import cost_matrix, dtw_cost, frame_costs
+from mimic.eval.pose_error import buffer_size, episode_metrics, pose_sample
 
 __all__ = [
-    "RunningDTW",
     "buffer_size",
     "cost_matrix",
     "dtw_cost",
     "episode_metrics",
     "frame_costs",
     "pose_sample",
-    "running_metrics",
 ]

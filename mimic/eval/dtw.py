@@ -48,34 +48,3 @@ def dtw_cost(a: np.ndarray, b: np.ndarray) -> float:
     for i in range(n):
         prev = np.concatenate([[np.inf], _scan(c[i], np.minimum(prev[:-1], prev[1:]))])
     return float(prev[m])
-
-
-class RunningDTW:
-    """DTW cost of two sequences that grow by one sample each, as an episode runs: sample k
-    adds column k+1 and row k+1 of D, costing O(k) instead of the O(N²) of a final dtw_cost."""
-
-    def __init__(self, capacity: int, sample_shape: tuple[int, ...]):
-        self._d = np.full((capacity + 1, capacity + 1), np.inf)
-        self._d[0, 0] = 0.0
-        self._a = np.empty((capacity,) + sample_shape)
-        self._b = np.empty((capacity,) + sample_shape)
-        self.n = 0
-        self.aligned_cost = 0.0  # Σ_k c(a_k, b_k): the time-aligned frame costs
-
-    def append(self, a: np.ndarray, b: np.ndarray) -> None:
-        k, d = self.n, self._d
-        if k == len(self._a):
-            raise ValueError(f"RunningDTW holds {len(self._a)} samples")
-        self._a[k], self._b[k] = a, b
-        if k:  # column k+1, rows 1..k: the earlier a's against the new b
-            col = np.linalg.norm(self._a[:k] - b, axis=-1).mean(axis=-1)
-            d[1 : k + 1, k + 1] = _scan(col, np.minimum(d[0:k, k], d[1 : k + 1, k]))
-        # row k+1, columns 1..k+1: the new a against every b so far
-        row = np.linalg.norm(self._b[: k + 1] - a, axis=-1).mean(axis=-1)
-        d[k + 1, 1 : k + 2] = _scan(row, np.minimum(d[k, 0 : k + 1], d[k, 1 : k + 2]))
-        self.aligned_cost += float(row[k])
-        self.n = k + 1
-
-    @property
-    def cost(self) -> float:
-        return float(self._d[self.n, self.n])

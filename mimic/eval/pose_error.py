@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from mimic.eval.dtw import RunningDTW, dtw_cost, frame_costs
+from mimic.eval.dtw import dtw_cost, frame_costs
 
 MISSING_STEP_COST = 1.0
 
@@ -42,14 +42,4 @@ def episode_metrics(sim: np.ndarray, ref: np.ndarray, size: int) -> dict[str, fl
     return {
         "dtw_cost": dtw_cost(sim, ref) + MISSING_STEP_COST * missing,
         "pose_error": float(np.mean(frame_costs(sim, ref))),
-    }
-
-
-def running_metrics(dtw: RunningDTW, size: int) -> dict[str, float]:
-    """episode_metrics of the samples appended to a RunningDTW so far."""
-    if dtw.n == 0:
-        raise ValueError("no samples yet")
-    return {
-        "dtw_cost": dtw.cost + MISSING_STEP_COST * max(0, size - dtw.n),
-        "pose_error": dtw.aligned_cost / dtw.n,
     }

@@ -9,6 +9,7 @@ from mimic.characters import load_skeleton
 from mimic.envs import HumanoidAMPEnv, HumanoidImitateEnv
 from mimic.envs.model import build_env_model
 from mimic.envs.termination import default_fall_bodies
+from mimic.eval import buffer_size, episode_metrics, pose_sample
 from mimic.motion import shipped_motions
 
 ZERO = np.zeros(28, dtype=np.float32)
@@ -97,3 +98,25 @@ def test_runaway_velocity_marks_the_episode_invalid():
     _, _, terminated, truncated, info = env.step(ZERO)
     assert terminated and not truncated
     assert info["valid"] is False
+
+
+def test_episode_metrics_equal_the_batch_dtw_of_the_episode():
+    env = HumanoidImitateEnv(motion="walk", horizon=2.0)
+    env.reset(seed=4)
+    sim, ref = [], []
+
+    def record():
+        sim.append(pose_sample(env.simulated_state().joint_pos))
+        ref.append(pose_sample(env.reference_state().joint_pos))
+
+    record()
+    rng = np.random.default_rng(1)
+    while True:
+        _, _, terminated, truncated, info = env.step(rng.uniform(-0.3, 0.3, 28).astype(np.float32))
+        record()
+        if terminated or truncated:
+            break
+    assert len(sim) > 5  # it fell after a few steps, or ran the 2 s
+    want = episode_metrics(np.array(sim), np.array(ref), buffer_size(2.0))
+    assert info["dtw_cost"] == pytest.approx(want["dtw_cost"], rel=1e-9)
+    assert info["pose_error"] == pytest.approx(want["pose_error"], rel=1e-9)

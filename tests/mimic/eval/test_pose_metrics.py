@@ -4,14 +4,12 @@ import numpy as np
 import pytest
 
 from mimic.eval import (
-    RunningDTW,
     buffer_size,
     cost_matrix,
     dtw_cost,
     episode_metrics,
     frame_costs,
     pose_sample,
-    running_metrics,
 )
 
 
@@ -87,21 +85,3 @@ def test_bad_inputs_are_rejected():
         episode_metrics(np.zeros((3, 15, 3)), np.zeros((4, 15, 3)), 10)
     with pytest.raises(ValueError, match="non-empty"):
         dtw_cost(np.zeros((0, 15, 3)), np.zeros((3, 15, 3)))
-
-
-def test_running_dtw_equals_the_batch_computation():
-    rng = np.random.default_rng(3)
-    a = rng.normal(size=(40, 15, 3))
-    b = a + rng.normal(scale=0.3, size=a.shape)
-    b[10:20] = b[5:15]  # a stretch out of step
-    run = RunningDTW(50, (15, 3))
-    for k in range(len(a)):
-        run.append(a[k], b[k])
-        assert run.cost == pytest.approx(dtw_cost(a[: k + 1], b[: k + 1]), rel=1e-12)
-    want = episode_metrics(a, b, size=50)
-    got = running_metrics(run, 50)
-    assert got["dtw_cost"] == pytest.approx(want["dtw_cost"], rel=1e-12)
-    assert got["pose_error"] == pytest.approx(want["pose_error"], rel=1e-12)
-    with pytest.raises(ValueError, match="holds 50"):
-        for _ in range(11):
-            run.append(a[0], b[0])
