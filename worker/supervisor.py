@@ -57,14 +57,15 @@ class Supervisor:
         if prev_pid and is_run_of(prev_pid, run_dir):
             kill_group(prev_pid, signal.SIGKILL)  # an earlier attempt on this host lingers
         resume_step = self._prepare(job_id, run_dir, kind, config)
-        if resume_step:
+        if resume_step is not None:
             with self.db.session() as s:
                 lifecycle.add_event(s, job_id, "resumed", f"from checkpoint step {resume_step}")
         return self._supervise(job_id, run_dir, kind)
 
-    def _prepare(self, job_id: int, path: Path, kind: str, config: dict) -> int:
-        """Write the job file, restore the newest checkpoint from the database when this
-        host lacks it, and cut metrics past it (here and in the database)."""
+    def _prepare(self, job_id: int, path: Path, kind: str, config: dict) -> int | None:
+        """Write the job file and the artifacts it names, restore the newest checkpoint from
+        the database when this host lacks it, and cut the metrics past it (here and in the
+        database; all of them when there is none). Returns the checkpoint's step."""
         rd = RunDir(path)
         rd.write_job(kind, config)
         with self.db.session() as s:
@@ -85,9 +86,9 @@ class Supervisor:
                 tmp.replace(target)
                 rd.mark_latest(target)
                 step = newest.step
-            step = step or 0
-            forget_metrics_after(s, job_id, step)
-        rd.truncate_metrics_after(step)
+            cut = -1 if step is None else step  # steps are >= 0
+            forget_metrics_after(s, job_id, cut)
+        rd.truncate_metrics_after(cut)
         return step
 
     def _supervise(self, job_id: int, run_dir: Path, kind: str) -> str | None:
@@ -174,11 +175,8 @@ class Supervisor:
             self._publish(job_id)
             return "queued"
         elif rc == EXIT_BAD_CONFIG:
-            state, error, msg = (
-                FAILED,
-                f"configuration rejected: {log_tail(run_dir / 'log.txt', 5)}",
-                "",
-            )
+            tail = log_tail(run_dir / "log.txt", 5)
+            state, error, msg = FAILED, f"configuration rejected: {tail}", ""
         else:
             why = f"killed by signal {-rc}" if rc < 0 else f"exit status {rc}"
             state, error, msg = FAILED, f"{why}\n{log_tail(run_dir / 'log.txt')}", ""

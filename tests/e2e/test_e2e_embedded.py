@@ -188,3 +188,13 @@ def test_dashboard_shows_a_finished_job_in_chromium(served):
     assert f"Job {job_id}: synthetic" in page and "succeeded" in page
     assert page.count('class="line"') == 2  # loss and grad_norm charts
     assert "<video" in dom(f"/jobs/{render}")
+
+
+def test_a_failing_run_is_failed_with_its_reason(served, tmp_path):
+    bad = tmp_path / "notaclip.txt"
+    bad.write_text("this is not a motion clip")
+    job_id = served.submit("render", {"motion": str(bad), "seconds": 0.5})
+    job = served.wait(job_id, {"succeeded", "failed"})
+    assert job["state"] == "failed" and job["attempts"] == 1
+    assert job["error"].startswith("exit status 1") and "notaclip.txt" in job["error"]
+    assert job["events"][-1]["type"] == "failed"
