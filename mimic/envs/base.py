@@ -1,10 +1,11 @@
 """`HumanoidEnv`: the MuJoCo humanoid following a reference clip, shared by the imitate, AMP
 and heading envs (which add their reward, observation extras and rules).
 
-Physics: the character's own model (mimic.characters, implicitfast, position actuators with
-the controller's kp/kd and per-hinge torque bounds). One action is held for
+Physics: the env's model (model.py: the character's MJCF with PD position actuators, joint
+damping, velocity and contact sensors; implicitfast). One action is held for
 `substeps = 1/(control_hz·timestep)` calls of mj_step (default 8 × 1/240 s at 30 Hz); after
-each, the contact list (of the state that step started from) is checked for fall contacts.
+each, the fall bodies' contact sensors (of the state that step started from) are read. The
+per-step numbers of the character come from the compiled kernels of step_kernel.py.
 
 Reference: the clip at t0 + k/control_hz (reference.py), turned by the episode's origin
 heading and moved by a root offset: at reset by the lift that resolves ground penetration,
