@@ -340,6 +340,63 @@ class HumanoidEnv(gym.Env, EzPickle):
         """The simulated character at the current step."""
         return self._sim.state()
 
+    # -- snapshots (mimic.learn.snapshot: exact resume of a running episode) ---------------------
+
+    _STATE = mujoco.mjtState.mjSTATE_INTEGRATION  # enough for bitwise-identical stepping
+
+    def get_state(self) -> dict[str, Any]:
+        """The running episode as numbers (np_random is the caller's to save). The reference
+        is recomputed from (t0, heading); its per-step values do not depend on batching."""
+        if self._ref is None:
+            raise RuntimeError("call reset() before get_state()")
+        m, d, k = self.model, self.data, self._k
+        physics = np.empty(mujoco.mj_stateSize(m, self._STATE))
+        mujoco.mj_getState(m, d, physics, self._STATE)
+        state = {
+            "physics": physics,
+            "badqacc": int(d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number),
+            "t0": self._ref.t0,
+            "heading": self._ref.heading_angle,
+            "k": k,
+            "cycle": self._cycle,
+            "offset": self._offset.copy(),
+            "amp_prev": self._amp_prev.copy(),
+            "amp_prev_heading": self._amp_prev_heading,
+            **self._task_state(),
+        }
+        if self.episode_metrics:
+            state["dtw"] = self._dtw[: k + 2, : k + 2].copy()
+            state["dtw_samples"] = self._dtw_samples[:, : k + 1].copy()
+            state["aligned_cost"] = self._aligned_cost
+        return state
+
+    def set_state(self, state: Mapping[str, Any]) -> None:
+        """Continue the episode of get_state() (after any reset of this env)."""
+        m, d = self.model, self.data
+        self._ref = ReferenceTrack(
+            self.motion, self.control_dt, float(state["t0"]), float(state["heading"])
+        )
+        mujoco.mj_setState(m, d, np.asarray(state["physics"], dtype=float), self._STATE)
+        d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number = int(state["badqacc"])
+        mujoco.mj_forward(m, d)
+        self._sim.read(d)
+        self._k, self._cycle = int(state["k"]), int(state["cycle"])
+        self._offset = np.array(state["offset"], dtype=float)
+        self._amp_prev[:] = state["amp_prev"]
+        self._amp_prev_heading = float(state["amp_prev_heading"])
+        if self.episode_metrics:
+            n = self._k + 2
+            self._dtw[:n, :n] = state["dtw"]
+            self._dtw_samples[:, : n - 1] = state["dtw_samples"]
+            self._aligned_cost = float(state["aligned_cost"])
+        self._set_task_state(state)
+
+    def _task_state(self) -> dict[str, Any]:
+        return {}
+
+    def _set_task_state(self, state: Mapping[str, Any]) -> None:
+        """Restore what _task_state saved."""
+
     @property
     def time(self) -> float:
         """Reference time (s) of the current step."""

@@ -68,3 +68,15 @@ class HumanoidHeadingAMPEnv(HumanoidAMPEnv):
                 self.target_speed = float(rng.uniform(*SPEED_RANGE))
             self._next_change = self.time + rng.uniform(*CHANGE_INTERVAL)
         return {"reward_task": r}
+
+    def _task_state(self) -> dict:
+        return {
+            "target_heading": self.target_heading,
+            "target_speed": self.target_speed,
+            "next_change": self._next_change,
+        }
+
+    def _set_task_state(self, state) -> None:
+        self.target_heading = float(state["target_heading"])
+        self.target_speed = float(state["target_speed"])
+        self._next_change = float(state["next_change"])
