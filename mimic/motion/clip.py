@@ -37,9 +37,12 @@ class Motion:
     poses: np.ndarray  # (N, 43) after the origin shift and quaternion normalisation
     skeleton: Skeleton = field(repr=False)
     frame_velocities: np.ndarray = field(init=False, repr=False)  # (N, 43)
+    _quat_index: np.ndarray = field(init=False, repr=False)  # (9, 4) pose indices of rotations
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "frame_velocities", _frame_velocities(self))
+        slots = np.array(_quat_slots(self.skeleton))
+        object.__setattr__(self, "_quat_index", slots[:, None] + np.arange(4))
 
     @property
     def name(self) -> str:
@@ -86,10 +89,8 @@ class Motion:
         p0, p1 = self.poses[i], self.poses[i + 1]
         a = np.asarray(alpha)[..., None]
         pose = (1.0 - a) * p0 + a * p1  # lerp: root position, revolute angles
-        for start in _quat_slots(self.skeleton):
-            pose[..., start : start + 4] = quat.slerp(
-                p0[..., start : start + 4], p1[..., start : start + 4], alpha
-            )
+        q = self._quat_index  # (9, 4): every rotation slerped in one call
+        pose[..., q] = quat.slerp(p0[..., q], p1[..., q], a[..., None])
         pose[..., :3] += np.asarray(cycles)[..., None] * self.cycle_offset
         return pose
 
