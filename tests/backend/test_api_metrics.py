@@ -171,3 +171,16 @@ def test_stream_delivers_rows_written_while_it_is_open(service):
     t.join()
     assert [e[2]["state"] for e in events if e[0] == "state"] == ["running", "succeeded"]
     assert [e[2]["step"] for e in events if e[0] == "metric"] == list(range(1, 31))
+
+
+def test_a_quiet_stream_sends_keep_alive_comments(sqlite_service):
+    svc = sqlite_service
+    svc.settings.sse_keepalive_s = 0.3
+    job_id = make_job(svc, "running")
+    lines = []
+    with svc.client.stream("GET", f"/api/jobs/{job_id}/metrics/stream", headers=svc.auth) as r:
+        for line in r.iter_lines():
+            lines.append(line)
+            if line.startswith(": keep-alive"):
+                break
+    assert lines[0] == "retry: 2000" and "event: state" in lines
