@@ -7,6 +7,10 @@
 At submit the API writes the artifact to $MIMICLAB_HOME/artifacts/<kind>/<id><suffix> and puts
 that path in the config, so the engine's validators see a real file. A worker on another host
 (another disk) writes any such file it lacks from the database before the run starts.
+
+Unless the settings allow it (embedded mode, single-user), a submitted config may not name
+files of the server itself: the engine's CLI accepts paths, but over a shared API they would let
+any token holder read files of the server through the job runner.
 """
 
 import re
@@ -65,16 +69,36 @@ def _resolve_one(s: Session, home: Path, loc: list, kind: str, key: str) -> str:
     return str(path)
 
 
-def resolve(s: Session, home: Path, config: Any, loc: list | None = None) -> Any:
+def resolve(
+    s: Session, home: Path, config: Any, loc: list | None = None, allow_paths: bool = False
+) -> Any:
     """The config with every reference replaced by its file's path."""
     loc = loc or []
     if isinstance(config, dict):
-        return {k: resolve(s, home, v, [*loc, k]) for k, v in config.items()}
+        return {k: resolve(s, home, v, [*loc, k], allow_paths) for k, v in config.items()}
     if isinstance(config, list):
-        return [resolve(s, home, v, [*loc, i]) for i, v in enumerate(config)]
+        return [resolve(s, home, v, [*loc, i], allow_paths) for i, v in enumerate(config)]
     if isinstance(config, str) and (m := REFERENCE.match(config)):
         return _resolve_one(s, home, loc, m.group(1), m.group(2))
+    if isinstance(config, str) and not allow_paths and _is_server_path(config, home):
+        raise UnknownReference(
+            loc,
+            f"{config!r} is a server file path; name a shipped motion, upload:NAME, "
+            "checkpoint:ID or job:ID instead",
+        )
     return config
+
+
+def _is_server_path(value: str, home: Path) -> bool:
+    """Absolute, home-relative or parent-escaping paths, and any existing file or folder
+    named with a separator ("mimic/HumanoidImitate-v0", an env id, is none of these). The
+    artifact files a resolved config names (a clone's or retry's source) are allowed."""
+    artifacts = (home / "artifacts").resolve()
+    if ARTIFACT.search(value) and Path(value).resolve().parent.parent == artifacts:
+        return False
+    if value.startswith(("/", "~", "\\")) or ".." in value.replace("\\", "/").split("/"):
+        return True
+    return ("/" in value or "\\" in value) and Path(value).exists()
 
 
 def materialize(s: Session, config: Any) -> None:

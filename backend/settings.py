@@ -48,6 +48,15 @@ class Settings(BaseSettings):
     sse_poll_s: float = Field(0.2, gt=0)
     sse_keepalive_s: float = Field(15.0, gt=0)
     frontend_dir: Path = Path(__file__).resolve().parents[1] / "frontend" / "dist"
+    # may a submitted config name files of the server (a clip path)? Default: only embedded,
+    # where the server is the researcher's own machine and single-user.
+    allow_server_paths: bool | None = None
+
+    @property
+    def server_paths_allowed(self) -> bool:
+        if self.allow_server_paths is not None:
+            return self.allow_server_paths
+        return self.database_url is None
 
     @property
     def runs_dir(self) -> Path:

@@ -20,6 +20,8 @@ def make_celery(settings: Settings) -> Celery:
         transport = {
             "data_folder_in": str(queue_dir),
             "data_folder_out": str(queue_dir),
+            # exchange tables; kombu's default is ./control in whatever directory we run from
+            "control_folder": str(settings.broker_folder / "control"),
             "store_processed": False,
             "polling_interval": 0.05,
         }

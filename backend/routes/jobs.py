@@ -63,7 +63,9 @@ def validated_config(
         msg = f"unknown job kind {kind!r}; known kinds: {', '.join(kinds)}"
         raise HTTPException(422, [{"loc": ["body", "kind"], "msg": msg, "type": "value_error"}])
     try:
-        config = references.resolve(s, settings.home, config)
+        config = references.resolve(
+            s, settings.home, config, allow_paths=settings.server_paths_allowed
+        )
     except references.UnknownReference as e:
         loc = ["body", "config", *e.loc]
         raise HTTPException(422, [{"loc": loc, "msg": e.msg, "type": "value_error"}]) from None

@@ -4,6 +4,7 @@ filters, pagination; cancel, retry, clone; bad input changes nothing."""
 from sqlalchemy import func, select
 
 from backend.models import Job, JobEvent
+from mimic.motion import motion_path
 
 RENDER = {"kind": "render", "config": {"motion": "walk", "seconds": 1, "width": 64, "height": 64}}
 
@@ -136,3 +137,25 @@ def test_configs_may_reference_uploaded_motions_and_checkpoints(service):
         (err,) = bad.json()["detail"]
         assert err["loc"] == ["body", "config", "motion"] and err["msg"] == msg
     assert count_jobs(service) == 1
+
+
+def test_server_file_paths_are_refused_unless_embedded(service):
+    """On a shared server (PostgreSQL) a config may not name the server's files; embedded
+    (the researcher's own machine) it may."""
+    clip = str(motion_path("walk").resolve())
+    submitted = []
+    for value in (clip, "../motions/humanoid3d_walk.txt", "~/clip.txt"):
+        r = service.post("/api/jobs", {"kind": "render", "config": {"motion": value}})
+        submitted.append(r.status_code)
+        if r.status_code == 422:
+            (err,) = r.json()["detail"]
+            assert err["loc"] == ["body", "config", "motion"]
+    if service.settings.server_paths_allowed:
+        assert submitted[0] == 201 and count_jobs(service) == 1
+    else:
+        assert submitted == [422, 422, 422]
+        r = service.post("/api/jobs", {"kind": "render", "config": {"motion": clip}})
+        assert "server file path" in r.json()["detail"][0]["msg"]
+        assert count_jobs(service) == 0 and service.queue.depth() == 0
+    # a shipped clip's name is not a path
+    assert service.post("/api/jobs", RENDER).status_code == 201
