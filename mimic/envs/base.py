@@ -31,14 +31,14 @@ from mimic.envs.character_state import heading as heading_of
 from mimic.envs.model import build_env_model
 from mimic.envs.observation import observation_bounds
 from mimic.envs.reference import ReferenceTrack
-from mimic.envs.rendering import EnvRenderer, HumanViewer
+from mimic.envs.rendering import HumanViewer
 from mimic.envs.reset_options import ResetOptions, perturb, start_time
 from mimic.envs.simulated import SimulatedCharacter
 from mimic.envs.state_map import StateMap
 from mimic.eval import buffer_size
 from mimic.eval.pose_error import MISSING_STEP_COST
 from mimic.motion import Motion, load_motion, motion_path
-from mimic.render import RenderSettings
+from mimic.render import RenderSettings, SceneRenderer
 
 MotionArg = str | os.PathLike
 
@@ -165,7 +165,7 @@ class HumanoidEnv(gym.Env, EzPickle):
 
         self._settings = RenderSettings(width=render_width, height=render_height)
         self.render_ghost = bool(render_ghost)
-        self._renderer: EnvRenderer | None = None
+        self._renderer: SceneRenderer | None = None
         self._viewer: HumanViewer | None = None
         self._ref: ReferenceTrack | None = None
 
@@ -439,7 +439,7 @@ class HumanoidEnv(gym.Env, EzPickle):
             self._viewer.sync()
             return None
         if self._renderer is None:
-            self._renderer = EnvRenderer(
+            self._renderer = SceneRenderer(
                 self.model, self._settings, int(self.character.body_ids[0])
             )
         ghost = self.reference_qpos() if self.render_ghost else None
