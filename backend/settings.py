@@ -45,7 +45,7 @@ class Settings(BaseSettings):
     cors_origins: list[str] = []
     max_request_bytes: int = 1 << 20
     max_upload_bytes: int = 4 << 20
-    sse_poll_s: float = Field(0.2, gt=0)
+    sse_poll_s: float = Field(0.1, gt=0, description="how often a live stream looks for rows")
     sse_keepalive_s: float = Field(15.0, gt=0)
     frontend_dir: Path = Path(__file__).resolve().parents[1] / "frontend" / "dist"
     # may a submitted config name files of the server (a clip path)? Default: only embedded,
