@@ -25,7 +25,7 @@ frontend: $(FRONTEND_DIST)
 run: install frontend
 	$(BIN)/mimiclab serve
 
-test: install
+test: install frontend
 	$(BIN)/python -m pytest
 
 lint: install

@@ -168,7 +168,7 @@ def test_render_of_an_uploaded_motion(served):
     assert len(served.http.get(f"/api/jobs/{job_id}/clips").json()) == 1
 
 
-def test_dashboard_shows_a_finished_job_in_chromium(served):
+def test_dashboard_shows_a_finished_job_in_chromium(served, tmp_path):
     """A real browser signs in by link, opens a job and shows its state, chart and clip."""
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     if chromium is None or not (REPO / "frontend" / "dist" / "index.html").exists():
@@ -180,7 +180,14 @@ def test_dashboard_shows_a_finished_job_in_chromium(served):
 
     def dom(next_path: str) -> str:
         url = f"{served.url}/#token={served.token}&next={next_path}"
-        args = [chromium, "--headless", "--no-sandbox", "--disable-gpu"]
+        args = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run"]
+        # no calls home: this machine's closed network refuses them, many at a time
+        args += [
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={tmp_path / 'chromium'}",
+        ]
         args += ["--virtual-time-budget=8000", "--dump-dom", url]
         return subprocess.run(args, capture_output=True, text=True, timeout=60).stdout
 
