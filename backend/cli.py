@@ -1,6 +1,8 @@
 """`mimiclab`: run the service (serve, worker, migrate), make tokens, and use it as a client."""
 
 import argparse
+import ctypes
+import ctypes.util
 import json
 import os
 import signal
@@ -121,14 +123,27 @@ def cmd_serve(args) -> int:
         print(f"dashboard sign-in link: http://{settings.host}:{settings.port}/#token={token}")
     worker = None
     if not args.no_worker:
-        worker = subprocess.Popen([sys.executable, "-m", "worker"])
+        worker = subprocess.Popen([sys.executable, "-m", "worker"], preexec_fn=_die_with_parent)
     print(f"MimicLab on http://{settings.host}:{settings.port}/ (home {settings.home})", flush=True)
+    # uvicorn re-raises the SIGTERM it caught once it has shut down; with the default handler
+    # that kills this process before `finally` could stop the worker.
+    signal.signal(signal.SIGTERM, _exit_on_signal)
     try:
         uvicorn.run(create_app(settings, db), host=settings.host, port=settings.port)
     finally:
         if worker is not None:
             _stop(worker, settings.cancel_grace_s + 15)
     return 0
+
+
+def _exit_on_signal(signum, _frame) -> None:
+    raise SystemExit(128 + signum)
+
+
+def _die_with_parent() -> None:
+    """In the worker before exec: SIGTERM it if `serve` dies without stopping it (SIGKILL)."""
+    libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
+    libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
 
 
 def _stop(proc: subprocess.Popen, grace: float) -> None:

@@ -118,6 +118,21 @@ def start_worker(env: dict, log: Path) -> Proc:
     return Proc([sys.executable, "-m", "worker"], env, log)
 
 
+def processes_with_env(entry_text: str) -> list[int]:
+    """Pids with an environment entry equal to entry_text ("KEY=value")."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            env = (entry / "environ").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if entry_text.encode() in env:
+            found.append(int(entry.name))
+    return found
+
+
 def processes_mentioning(text: str) -> list[int]:
     """Pids whose command line contains text (to prove a run left nothing behind)."""
     found = []

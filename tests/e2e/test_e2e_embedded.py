@@ -2,6 +2,7 @@
 README's run path, used over HTTP and through the `mimiclab` client, as a person would."""
 
 import shutil
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -11,7 +12,15 @@ import pytest
 import torch
 import yaml
 
-from backend.testing import SYNTHETIC, Proc, free_port, processes_mentioning, service_env, wait_for
+from backend.testing import (
+    SYNTHETIC,
+    Proc,
+    free_port,
+    processes_mentioning,
+    processes_with_env,
+    service_env,
+    wait_for,
+)
 
 REPO = Path(__file__).resolve().parents[2]
 MIMICLAB = [sys.executable, "-c", "import sys; from backend.cli import main; sys.exit(main())"]
@@ -65,7 +74,9 @@ def served(tmp_path_factory):
     yield server
     server.http.close()
     server.proc.stop(60)
+    assert server.proc.popen.returncode == 128 + signal.SIGTERM  # stopped, not killed
     assert not processes_mentioning(str(server.home / "runs")), "runs left behind"
+    assert not processes_with_env(f"MIMICLAB_HOME={server.home}"), "worker left behind"
 
 
 def test_token_is_needed_and_printed_as_the_last_line(served):
