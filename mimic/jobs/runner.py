@@ -5,7 +5,7 @@ writes a checkpoint and returns early; the runner then exits with status 3 (docs
 """
 
 import signal
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from pydantic import ValidationError
@@ -23,13 +23,13 @@ class JobStopped(Exception):
 @dataclass
 class JobContext:
     run_dir: RunDir
-    _stop: list[bool] = field(default_factory=lambda: [False])
+    stop_requested: bool = False
 
     def should_stop(self) -> bool:
-        return self._stop[0]
+        return self.stop_requested
 
     def request_stop(self) -> None:
-        self._stop[0] = True
+        self.stop_requested = True
 
     def progress(self, done: float, total: float, unit: str = "") -> None:
         self.run_dir.progress(done, total, unit)
