@@ -47,6 +47,7 @@ def main() -> None:
     runs = [Path(r) for r in args.runs]
     data = {r: (_rows(r), _evals(r)) for r in runs}
     panels = [p for p in PANELS if any(p[0] in row for rows, _ in data.values() for row in rows)]
+    colour = {r: f"C{i}" for i, r in enumerate(runs)}
     longest = max(r["wall_time"] for rows, _ in data.values() for r in rows) / 3600
     scale, unit = (1.0, "hours") if longest >= 0.5 else (60.0, "minutes")
     fig, axes = plt.subplots(len(panels), 2, figsize=(10, 2.6 * len(panels)), squeeze=False)
@@ -56,20 +57,22 @@ def main() -> None:
             if not any(p[2] for p in pts):  # absent, or all zero (an AMP env's own reward)
                 continue
             samples, hours, values = zip(*pts, strict=True)
-            line = axes[i, 0].plot(samples, values, lw=0.8, label=run.name)[0]
+            line = axes[i, 0].plot(samples, values, lw=0.8, color=colour[run])[0]
             axes[i, 1].plot([h * scale for h in hours], values, lw=0.8, color=line.get_color())
             ev = [(e["samples"], e[eval_key]["mean"]) for e in evals if eval_key in e]
             if ev:
                 xs, ys = zip(*ev, strict=True)
-                axes[i, 0].plot(xs, ys, "o", ms=4, color=line.get_color(), label="eval")
+                axes[i, 0].plot(xs, ys, "o", ms=4, color=line.get_color())
         axes[i, 0].set_ylabel(label, fontsize=8)
         axes[i, 0].set_xlabel("samples")
         axes[i, 1].set_xlabel(f"wall-clock {unit} (2 shared CPU cores)")
         for ax in axes[i]:
             ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
+    handles = [plt.Line2D([], [], color=colour[r], label=r.name) for r in runs]
+    handles.append(plt.Line2D([], [], color="k", marker="o", ls="", label="deterministic eval"))
+    fig.legend(handles=handles, loc="upper right", fontsize=7)
     fig.suptitle(args.title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.97))
     fig.savefig(args.out, dpi=90)
     print(f"wrote {args.out}")
 
