@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 import torch
-from torch import nn
 
+from mimic.learn.adversarial import AdversarialCheckpoint
 from mimic.learn.config import AMPConfig, TrainConfig
 from mimic.learn.envs import make_env
 from mimic.learn.networks import (
@@ -72,7 +72,7 @@ class ExpertSampler:
         return np.asarray(x, dtype=np.float32)
 
 
-class AMP:
+class AMP(AdversarialCheckpoint):
     info_keys = ["amp_obs"]
     needs_rollouts = True
 
@@ -146,16 +146,6 @@ class AMP:
             for k, v in terms.items():
                 logs.setdefault(k, []).append(v.item())
         return {k: float(np.mean(v)) for k, v in logs.items()}
-
-    def networks(self) -> dict[str, nn.Module]:
-        return {**self.ppo.networks(), "discriminator": self.disc}
-
-    def optimiser_states(self) -> dict:
-        return {**self.ppo.optimiser_states(), "discriminator": self.disc_opt.state_dict()}
-
-    def load_optimiser_states(self, states: dict) -> None:
-        self.ppo.load_optimiser_states(states)
-        self.disc_opt.load_state_dict(states["discriminator"])
 
     def extra_state(self) -> dict:
         return {

@@ -12,8 +12,8 @@ import math
 import numpy as np
 import torch
 import torch.nn.functional as F
-from torch import nn
 
+from mimic.learn.adversarial import AdversarialCheckpoint
 from mimic.learn.config import GAILConfig, TrainConfig
 from mimic.learn.expert import load_expert_data
 from mimic.learn.networks import (
@@ -37,7 +37,7 @@ def gail_reward(logits: torch.Tensor) -> torch.Tensor:
     return F.softplus(logits)  # -log(1 - σ(l))
 
 
-class GAIL:
+class GAIL(AdversarialCheckpoint):
     info_keys: list[str] = []
     needs_rollouts = True
 
@@ -102,16 +102,6 @@ class GAIL:
             ):
                 logs.setdefault(k, []).append(v.item())
         return {k: float(np.mean(v)) for k, v in logs.items()}
-
-    def networks(self) -> dict[str, nn.Module]:
-        return {**self.ppo.networks(), "discriminator": self.disc}
-
-    def optimiser_states(self) -> dict:
-        return {**self.ppo.optimiser_states(), "discriminator": self.disc_opt.state_dict()}
-
-    def load_optimiser_states(self, states: dict) -> None:
-        self.ppo.load_optimiser_states(states)
-        self.disc_opt.load_state_dict(states["discriminator"])
 
     def extra_state(self) -> dict:
         return {}
