@@ -20,7 +20,7 @@ import torch
 
 from mimic.learn.adversarial import AdversarialCheckpoint
 from mimic.learn.config import AMPConfig, TrainConfig
-from mimic.learn.envs import make_env
+from mimic.learn.env_factory import make_env
 from mimic.learn.networks import (
     Discriminator,
     GaussianPolicy,

@@ -16,7 +16,7 @@ import numpy as np
 import torch
 
 from mimic.jobs.rundir import RunDir
-from mimic.learn.envs import ActionMap, make_env
+from mimic.learn.env_factory import ActionScaling, make_env
 from mimic.learn.networks import GaussianPolicy
 from mimic.learn.rollout import EPISODE_METRICS
 
@@ -44,7 +44,7 @@ def evaluate_policy(
 ) -> dict[str, Any]:
     render = {"render_mode": "rgb_array"} if video else {}
     env = make_env(env_id, kwargs, **render)
-    action_map = ActionMap.for_space(env.action_space, scaling)
+    action_map = ActionScaling.for_space(env.action_space, scaling)
     per_episode: list[dict[str, float]] = []
     writer = None
     try:

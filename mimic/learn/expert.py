@@ -7,7 +7,7 @@ import numpy as np
 import torch
 
 from mimic.learn.config import ExpertConfig
-from mimic.learn.envs import ActionMap, make_env
+from mimic.learn.env_factory import ActionScaling, make_env
 
 
 def load_expert_data(
@@ -41,7 +41,7 @@ def load_expert_data(
 
 def rollout_expert(act, env_id, kwargs, scaling, episodes, noise_std, seed) -> dict:
     env = make_env(env_id, kwargs)
-    amap = ActionMap.for_space(env.action_space, scaling)
+    amap = ActionScaling.for_space(env.action_space, scaling)
     rng = np.random.default_rng([seed, 7])
     obs_l, act_l, next_l, returns = [], [], [], []
     try:

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from mimic.learn.envs import ActionMap, make_env, space_dims
+from mimic.learn.env_factory import ActionScaling, make_env, space_dims
 from mimic.learn.networks import GaussianPolicy
 from mimic.learn.snapshot import SnapshotUnsupported, get_env_state, set_env_state
 
@@ -121,7 +121,7 @@ class Batch:
 class _Slot:
     def __init__(self, env_id: str, kwargs: dict, scaling: str, seed: int, index: int):
         self.env = make_env(env_id, kwargs)
-        self.action_map = ActionMap.for_space(self.env.action_space, scaling)
+        self.action_map = ActionScaling.for_space(self.env.action_space, scaling)
         self.seed, self.index = seed, index
         self.rng = np.random.default_rng([seed, index])
         self.reset([seed, index])
@@ -375,10 +375,10 @@ class RolloutWorkers:
         self.close()
 
 
-def probe_env(env_id: str, kwargs: dict, scaling: str = "box") -> tuple[int, int, ActionMap]:
+def probe_env(env_id: str, kwargs: dict, scaling: str = "box") -> tuple[int, int, ActionScaling]:
     """(obs_dim, act_dim, action map) of an env, made once and closed."""
     env = make_env(env_id, kwargs)
     try:
-        return (*space_dims(env), ActionMap.for_space(env.action_space, scaling))
+        return (*space_dims(env), ActionScaling.for_space(env.action_space, scaling))
     finally:
         env.close()

@@ -19,7 +19,7 @@ import torch
 from mimic.jobs.rundir import RunDir
 from mimic.learn.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from mimic.learn.config import TrainConfig
-from mimic.learn.envs import ActionMap
+from mimic.learn.env_factory import ActionScaling
 from mimic.learn.evaluate import evaluate_policy, write_eval_record
 from mimic.learn.learners import build_learner
 from mimic.learn.networks import GaussianPolicy, ValueFunction
@@ -39,7 +39,7 @@ class TrainingStopped(Exception):
 
 
 def build_policy(
-    cfg: TrainConfig, obs_dim: int, act_dim: int, action_map: ActionMap
+    cfg: TrainConfig, obs_dim: int, act_dim: int, action_map: ActionScaling
 ) -> tuple[PolicySpec, GaussianPolicy]:
     p = cfg.policy
     spec = PolicySpec(obs_dim, act_dim, p.hidden, p.activation, p.init_std, p.learn_std)

@@ -18,7 +18,7 @@ def make_env(env_id: str, kwargs: dict[str, Any] | None = None, **extra: Any) ->
 
 
 @dataclass(frozen=True)
-class ActionMap:
+class ActionScaling:
     """a_env = mid + half·a, with a ∈ [-1, 1] the policy's normalised action ("box"); an
     unbounded dimension, or scaling "none", passes a through (mid 0, half 1)."""
 
@@ -28,7 +28,7 @@ class ActionMap:
     policy_high: np.ndarray
 
     @classmethod
-    def for_space(cls, space: gym.spaces.Box, scaling: str = "box") -> "ActionMap":
+    def for_space(cls, space: gym.spaces.Box, scaling: str = "box") -> "ActionScaling":
         low, high = space.low.astype(np.float64), space.high.astype(np.float64)
         bounded = np.isfinite(low) & np.isfinite(high)
         if scaling == "none":
