@@ -82,6 +82,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         render_width: int = 480,
         render_height: int = 480,
         render_ghost: bool = False,
+        pose_termination: float | None = None,
     ):
         EzPickle.__init__(
             self,
@@ -97,6 +98,7 @@ class HumanoidEnv(gym.Env, EzPickle):
             render_width=render_width,
             render_height=render_height,
             render_ghost=render_ghost,
+            pose_termination=pose_termination,
         )
         self.motion: Motion = load_motion(motion_path(motion))
         self.horizon = _positive("horizon", horizon)
@@ -119,6 +121,13 @@ class HumanoidEnv(gym.Env, EzPickle):
         self.render_mode = render_mode
         self.kinematic = bool(kinematic)
         self.episode_metrics = bool(episode_metrics)
+        # a training-time early termination (MimicKit's pose termination): the episode ends
+        # once a step's pose error (the frame cost of mimic.eval.pose_error) exceeds this
+        if pose_termination is not None:
+            _positive("pose_termination", pose_termination)
+            if not self.episode_metrics:
+                raise ValueError("pose_termination needs episode_metrics=True")
+        self.pose_termination = pose_termination
         self._default_reset = ResetOptions.from_mapping(
             {**self.default_reset, **(reset_options or {})}
         )
@@ -275,10 +284,11 @@ class HumanoidEnv(gym.Env, EzPickle):
             and not self.motion.is_cyclic
             and self.time >= self.motion.duration - 1e-9
         )
-        terminated = bool(fallen or not valid or clip_end)
+        frame_cost = self._record_joints()
+        strayed = self.pose_termination is not None and frame_cost > self.pose_termination
+        terminated = bool(fallen or not valid or clip_end or strayed)
         truncated = bool(self._k >= self.horizon_steps and not terminated)
 
-        self._record_joints()
         info = self._base_info(valid, fallen, amp_obs)
         info.update(terms)
         if (terminated or truncated) and self.episode_metrics:
@@ -298,16 +308,19 @@ class HumanoidEnv(gym.Env, EzPickle):
             return False  # MuJoCo reset the state after a diverging step
         return bool(self._sim.peak_velocity <= termination.VELOCITY_LIMIT)  # False for NaN
 
-    def _record_joints(self) -> None:
-        """Pose samples of character and reference into the episode's running DTW."""
+    def _record_joints(self) -> float:
+        """Pose samples of character and reference into the episode's running DTW; the
+        step's time-aligned frame cost (0 without episode metrics)."""
         if not self.episode_metrics:
-            return
+            return 0.0
         if self._k == 0:
             self._aligned_cost = 0.0
-        self._aligned_cost += step_kernel.dtw_append(
+        cost = step_kernel.dtw_append(
             self._dtw, self._dtw_samples[0], self._dtw_samples[1], self._k,
             self._sim.joint_pos, self._ref.row(self._k), self._offset,
         )  # fmt: skip
+        self._aligned_cost += cost
+        return cost
 
     def _imitation_errors(self) -> dict[str, float]:
         self._sim.imitation_errors(self._ref.row(self._k), self._offset, self._errors)

@@ -135,6 +135,15 @@ class PPOConfig(_Strict):
         None,
         description="clip TD(λ) targets to [r_min, r_max]/(1-γ); DeepMimic uses (0, 1)",
     )
+    kl_target: float | None = Field(
+        None,
+        gt=0,
+        description="adapt the actor step size per iteration towards this mean KL (None: "
+        "fixed actor_lr); see mimic/learn/ppo.py",
+    )
+    normalize_value_targets: bool = Field(
+        False, description="the critic learns V·(1-γ), targets in the reward's range"
+    )
 
 
 class TRPOConfig(_Strict):

@@ -1,5 +1,10 @@
 """The critic's part, shared by PPO and TRPO: TD(λ) targets and advantages from a batch,
-and regression of V onto the targets (thesis eq. 1.4: min ½·mean (y - V(s))²)."""
+and regression of V onto the targets (thesis eq. 1.4: min ½·mean (y - V(s))²).
+
+With a value scale c ≠ 1 the network learns V/c: predictions are multiplied by c and the
+regression targets divided by it. c = 1/(1 − γ) keeps the network's targets in the reward's
+own range whatever γ (a fixed normalisation, so resuming needs no running statistics).
+"""
 
 import numpy as np
 import torch
@@ -23,10 +28,11 @@ def advantages_and_targets(
     gamma: float,
     lam: float,
     reward_range: tuple[float, float] | None = None,
+    value_scale: float = 1.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(Â, R(λ)) for `rewards` (the env's, or a learned reward) over the batch's steps."""
-    v = _values(value, batch.obs)
-    next_v = _values(value, batch.next_obs)
+    v = value_scale * _values(value, batch.obs)
+    next_v = value_scale * _values(value, batch.next_obs)
     adv, targets = gae_advantages(
         rewards, v, next_v, batch.terminated, batch.episode_end, gamma, lam
     )
@@ -47,8 +53,10 @@ def fit_critic(
     weight_decay: float,
     generator: torch.Generator,
     max_grad_norm: float | None = None,
+    value_scale: float = 1.0,
 ) -> float:
-    """Minibatch Adam steps on ½·(R - V(s))² (+ weight decay); the mean loss over steps."""
+    """Minibatch Adam steps on ½·(R/c - V(s))² (+ weight decay); the mean loss over steps."""
+    targets = targets / value_scale
     losses = []
     for _ in range(epochs):
         order = torch.randperm(len(obs), generator=generator)

@@ -7,6 +7,10 @@ For each minibatch of stochastic samples, with ρ = π_θ(a|s) / π_old(a|s):
     L_actor  = L_clip + w_bound·L_bound + w_decay·½‖W‖² - c_ent·H[π_θ(·|s)]
 
 Advantages are standardised over the batch and clipped to ±advantage_clip (DeepMimic: 4).
+With `kl_target` set, the actor's step size adapts once per iteration to the mean
+approximate KL(π_old‖π_θ) of the iteration's last epoch: ÷1.5 above 2·kl_target, ×1.5
+below kl_target/2, kept within [actor_lr/KL_LR_RANGE, actor_lr·KL_LR_RANGE]. The step size
+lives in the optimiser's state, so it is checkpointed and resumed with it.
 Only stochastic samples enter the actor loss (a mean action has no exploration to credit);
 the critic fits TD(λ) targets over all samples.
 """
@@ -21,6 +25,9 @@ from mimic.learn.config import PPOConfig
 from mimic.learn.critic import advantages_and_targets, fit_critic
 from mimic.learn.networks import GaussianPolicy, ValueFunction, device_of, weight_l2
 from mimic.learn.rollout import Batch
+
+KL_LR_FACTOR = 1.5  # multiplicative step of the adaptive step size
+KL_LR_RANGE = 30.0  # how far from actor_lr it may move, either way
 
 
 def clipped_surrogate(
@@ -74,8 +81,9 @@ class PPO:
     ) -> dict[str, float]:
         cfg = self.cfg
         rewards = batch.rewards if rewards is None else rewards
+        value_scale = 1.0 / (1.0 - cfg.gamma) if cfg.normalize_value_targets else 1.0
         adv, targets = advantages_and_targets(
-            self.value, batch, rewards, cfg.gamma, cfg.lam, cfg.reward_range
+            self.value, batch, rewards, cfg.gamma, cfg.lam, cfg.reward_range, value_scale
         )
         dev = device_of(self.value)
         obs = torch.as_tensor(batch.obs, device=dev)
@@ -91,6 +99,7 @@ class PPO:
             cfg.critic_weight_decay,
             generator,
             cfg.max_grad_norm,
+            value_scale,
         )
         return stats
 
@@ -115,6 +124,7 @@ class PPO:
         logs: dict[str, list[float]] = {"policy_loss": [], "clip_fraction": [], "kl": []}
         logs.update(bound_loss=[], entropy=[])
         params = [p for p in self.policy.parameters() if p.requires_grad]
+        per_epoch = -(-len(obs) // cfg.minibatch_size)
         for _ in range(cfg.epochs):
             order = torch.randperm(len(obs), generator=generator)
             for idx in order.split(cfg.minibatch_size):
@@ -148,7 +158,23 @@ class PPO:
                     logs[name].append(v.item())
         out = {k: float(np.mean(v)) for k, v in logs.items()}
         out["stochastic_fraction"] = float(keep.mean())
+        if cfg.kl_target is not None:
+            out["actor_lr"] = self._adapt_step_size(float(np.mean(logs["kl"][-per_epoch:])))
         return out
+
+    def _adapt_step_size(self, kl: float) -> float:
+        """The adaptive actor step size of the module docstring; returns the new one."""
+        cfg = self.cfg
+        group = self.actor_opt.param_groups[0]
+        lr = group["lr"]
+        if kl > 2.0 * cfg.kl_target:
+            lr /= KL_LR_FACTOR
+        elif kl < 0.5 * cfg.kl_target:
+            lr *= KL_LR_FACTOR
+        lr = min(max(lr, cfg.actor_lr / KL_LR_RANGE), cfg.actor_lr * KL_LR_RANGE)
+        for g in self.actor_opt.param_groups:
+            g["lr"] = lr
+        return lr
 
     def networks(self) -> dict[str, nn.Module]:
         return {"policy": self.policy, "value": self.value}
