@@ -12,16 +12,16 @@ import torch
 
 from mimic.learn.config import PPOConfig, TrainConfig
 from mimic.learn.networks import ValueFunction
+from mimic.learn.policy import spec_for_run
 from mimic.learn.ppo import PPO
-from mimic.learn.rollout import RolloutWorkers, probe_env
-from mimic.learn.train import build_policy
+from mimic.learn.rollout import RolloutWorkers
 
 ENV = {"id": "mimic/HumanoidImitate-v0", "kwargs": {"motion": "walk"}, "action_scaling": "none"}
 
 
 def rollout_rate(cfg: TrainConfig, workers: int, samples: int) -> tuple[float, object]:
-    obs_dim, act_dim, amap = probe_env(cfg.env.id, cfg.env.kwargs, cfg.env.action_scaling)
-    spec, policy = build_policy(cfg, obs_dim, act_dim, amap)
+    spec, _ = spec_for_run(cfg)
+    policy = spec.build()
     with RolloutWorkers(
         cfg.env.id, cfg.env.kwargs, "none", 0, 8, workers, spec, ["amp_obs"]
     ) as pool:
@@ -32,9 +32,9 @@ def rollout_rate(cfg: TrainConfig, workers: int, samples: int) -> tuple[float, o
 
 
 def update_time(cfg: TrainConfig, batch, device: str, repeats: int = 3) -> float:
-    obs_dim, act_dim, amap = probe_env(cfg.env.id, cfg.env.kwargs, cfg.env.action_scaling)
-    _, policy = build_policy(cfg, obs_dim, act_dim, amap)
-    value = ValueFunction(obs_dim, [1024, 512], "relu", policy.obs_norm)
+    spec, _ = spec_for_run(cfg)
+    policy = spec.build()
+    value = ValueFunction(spec.obs_dim, [1024, 512], "relu", policy.obs_norm)
     policy.to(device)
     value.to(device)
     ppo = PPO(policy, value, PPOConfig())

@@ -20,7 +20,8 @@ def _eval(args: argparse.Namespace) -> int:
 
     from mimic.cli import CommandError
     from mimic.learn.checkpoint import CheckpointError
-    from mimic.learn.evaluate import evaluate_policy, load_policy
+    from mimic.learn.evaluate import evaluate_policy
+    from mimic.learn.policy import load_policy
 
     if args.episodes < 1:
         raise CommandError(f"--episodes must be at least 1, got {args.episodes}")

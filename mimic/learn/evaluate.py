@@ -105,38 +105,3 @@ def write_eval_record(run_dir: RunDir, name: str, record: dict[str, Any]) -> Pat
     tmp.write_text(json.dumps(record, indent=2))
     os.replace(tmp, path)
     return path
-
-
-def resolve_checkpoint(source: str | os.PathLike) -> Path:
-    """A run directory (its latest checkpoint) or a checkpoint file."""
-    path = Path(source)
-    if path.is_dir():
-        latest = RunDir(path).latest_checkpoint()
-        if latest is None:
-            raise FileNotFoundError(f"{path}: run directory has no checkpoint (checkpoints/latest)")
-        return latest
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: neither a run directory nor a checkpoint file")
-    return path
-
-
-def load_policy(source: str | os.PathLike):
-    """(TrainConfig, policy with its trained weights, checkpoint path) from a run or file."""
-    from mimic.learn.checkpoint import CheckpointError, load_checkpoint
-    from mimic.learn.config import TrainConfig
-    from mimic.learn.rollout import probe_env
-    from mimic.learn.train import build_policy
-
-    path = resolve_checkpoint(source)
-    state = load_checkpoint(path)
-    if state.get("kind") != "train" or "policy" not in state.get("networks", {}):
-        raise CheckpointError(f"{path}: a checkpoint without a trained policy")
-    cfg = TrainConfig.model_validate(state["config"])
-    obs_dim, act_dim, action_map = probe_env(cfg.env.id, cfg.env.kwargs, cfg.env.action_scaling)
-    _, policy = build_policy(cfg, obs_dim, act_dim, action_map)
-    try:
-        policy.load_state_dict(state["networks"]["policy"])
-    except RuntimeError as e:  # e.g. written by an older build with other buffers
-        raise CheckpointError(f"{path}: its policy does not fit this build: {e}") from None
-    policy.eval()
-    return cfg, policy, path

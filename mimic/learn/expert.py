@@ -16,7 +16,7 @@ def load_expert_data(
     if cfg.source == "dataset":
         return _load_dataset(Path(cfg.path))
     if cfg.source == "checkpoint":
-        from mimic.learn.evaluate import load_policy
+        from mimic.learn.policy import load_policy
 
         expert_cfg, policy, _ = load_policy(cfg.path)
         if expert_cfg.env.id != env_id:

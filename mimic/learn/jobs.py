@@ -23,7 +23,8 @@ def run_train(
 def run_evaluate(config: EvaluateConfig, ctx: JobContext) -> dict[str, Any]:
     import torch
 
-    from mimic.learn.evaluate import evaluate_policy, load_policy, write_eval_record
+    from mimic.learn.evaluate import evaluate_policy, write_eval_record
+    from mimic.learn.policy import load_policy
 
     torch.set_num_threads(1)
     cfg, policy, path = load_policy(config.source)

@@ -21,29 +21,13 @@ from typing import Any
 import numpy as np
 import torch
 
-from mimic.learn.env_factory import ActionScaling, make_env, space_dims
+from mimic.learn.env_factory import ActionScaling, make_env
 from mimic.learn.networks import GaussianPolicy
+from mimic.learn.policy import PolicySpec
 from mimic.learn.snapshot import SnapshotUnsupported, get_env_state, set_env_state
 
 # episode-level info keys an env reports at episode end (MimicLab's imitation envs, spec §12)
 EPISODE_METRICS = ("dtw_cost", "pose_error")
-
-
-@dataclass(frozen=True)
-class PolicySpec:
-    """What a worker needs to build its copy of the policy."""
-
-    obs_dim: int
-    act_dim: int
-    hidden: list[int]
-    activation: str
-    init_std: float
-    learn_std: bool
-
-    def build(self) -> GaussianPolicy:
-        return GaussianPolicy(
-            self.obs_dim, self.act_dim, self.hidden, self.activation, self.init_std, self.learn_std
-        )
 
 
 @dataclass
@@ -374,11 +358,3 @@ class RolloutWorkers:
     def __exit__(self, *exc) -> None:
         self.close()
 
-
-def probe_env(env_id: str, kwargs: dict, scaling: str = "box") -> tuple[int, int, ActionScaling]:
-    """(obs_dim, act_dim, action map) of an env, made once and closed."""
-    env = make_env(env_id, kwargs)
-    try:
-        return (*space_dims(env), ActionScaling.for_space(env.action_space, scaling))
-    finally:
-        env.close()

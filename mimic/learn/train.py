@@ -19,11 +19,11 @@ import torch
 from mimic.jobs.rundir import RunDir
 from mimic.learn.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from mimic.learn.config import TrainConfig
-from mimic.learn.env_factory import ActionScaling
 from mimic.learn.evaluate import evaluate_policy, write_eval_record
 from mimic.learn.learners import build_learner
-from mimic.learn.networks import GaussianPolicy, ValueFunction
-from mimic.learn.rollout import PolicySpec, RolloutWorkers, probe_env
+from mimic.learn.networks import ValueFunction
+from mimic.learn.policy import spec_for_run
+from mimic.learn.rollout import RolloutWorkers
 
 
 def resolve_device(name: str) -> torch.device:
@@ -38,26 +38,6 @@ class TrainingStopped(Exception):
     """Stopped on request after writing a checkpoint; carries that checkpoint's path."""
 
 
-def build_policy(
-    cfg: TrainConfig, obs_dim: int, act_dim: int, action_map: ActionScaling
-) -> tuple[PolicySpec, GaussianPolicy]:
-    p = cfg.policy
-    spec = PolicySpec(obs_dim, act_dim, p.hidden, p.activation, p.init_std, p.learn_std)
-    policy = GaussianPolicy(
-        obs_dim,
-        act_dim,
-        p.hidden,
-        p.activation,
-        p.init_std,
-        p.learn_std,
-        p.init_output_scale,
-    )
-    policy.set_action_bounds(action_map.policy_low, action_map.policy_high)
-    policy.obs_norm.std_floor = p.obs_norm_std_floor
-    policy.obs_norm.max_samples = p.obs_norm_samples
-    return spec, policy
-
-
 def _mean(values: list[float]) -> float:
     return float(np.mean(values)) if values else float("nan")
 
@@ -68,10 +48,10 @@ class Trainer:
         torch.set_num_threads(cfg.torch_threads)
         torch.manual_seed(cfg.seed)
         self.generator = torch.Generator().manual_seed(cfg.seed)
-        obs_dim, act_dim, action_map = probe_env(cfg.env.id, cfg.env.kwargs, cfg.env.action_scaling)
-        self.spec, self.policy = build_policy(cfg, obs_dim, act_dim, action_map)
+        self.spec, _ = spec_for_run(cfg)
+        self.policy = self.spec.build()
         self.value = ValueFunction(
-            obs_dim, cfg.policy.value_hidden, cfg.policy.activation, self.policy.obs_norm
+            self.spec.obs_dim, cfg.policy.value_hidden, cfg.policy.activation, self.policy.obs_norm
         )
         self.device = resolve_device(cfg.device)
         # rollouts and evaluation act with a CPU copy, refreshed after every update

@@ -1,0 +1,135 @@
+"""The policy, built, saved and loaded in one place.
+
+A policy is DeepMimic's Gaussian MLP (mimic/learn/networks.py) with its observation
+normaliser and the action box in the policy's units. `PolicySpec` holds everything that
+builds one — layer sizes, activation, initial std, the normaliser's std floor and sample
+limit, the action bounds — so the learner, every rollout worker, evaluation, an expert and a
+shipped policy file build the same module; the weights and the normaliser's statistics and
+settings travel in its state_dict (the normaliser keeps its floor and limit as buffers).
+
+`load_policy` reads a training run directory (its latest checkpoint) or a checkpoint.
+"""
+
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from mimic.learn.config import PolicyConfig, TrainConfig
+from mimic.learn.env_factory import ActionScaling, make_env, space_dims
+from mimic.learn.networks import GaussianPolicy
+from mimic.learn.normaliser import RunningNormaliser
+
+
+@dataclass(frozen=True)
+class PolicySpec:
+    """What builds a policy module (picklable: rollout workers get one)."""
+
+    obs_dim: int
+    act_dim: int
+    hidden: tuple[int, ...]
+    activation: str
+    init_std: float
+    learn_std: bool
+    init_output_scale: float
+    obs_norm_std_floor: float
+    obs_norm_samples: int
+    action_low: tuple[float, ...]
+    action_high: tuple[float, ...]
+
+    @classmethod
+    def from_config(
+        cls, p: PolicyConfig, obs_dim: int, act_dim: int, scaling: ActionScaling
+    ) -> "PolicySpec":
+        return cls(
+            obs_dim=obs_dim,
+            act_dim=act_dim,
+            hidden=tuple(p.hidden),
+            activation=p.activation,
+            init_std=p.init_std,
+            learn_std=p.learn_std,
+            init_output_scale=p.init_output_scale,
+            obs_norm_std_floor=p.obs_norm_std_floor,
+            obs_norm_samples=p.obs_norm_samples,
+            action_low=tuple(float(x) for x in scaling.policy_low),
+            action_high=tuple(float(x) for x in scaling.policy_high),
+        )
+
+    def build(self) -> GaussianPolicy:
+        norm = RunningNormaliser(self.obs_dim, self.obs_norm_std_floor, self.obs_norm_samples)
+        policy = GaussianPolicy(
+            self.obs_dim,
+            self.act_dim,
+            list(self.hidden),
+            self.activation,
+            self.init_std,
+            self.learn_std,
+            self.init_output_scale,
+            obs_norm=norm,
+        )
+        policy.set_action_bounds(np.asarray(self.action_low), np.asarray(self.action_high))
+        return policy
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in asdict(self).items()}
+
+    @classmethod
+    def from_dict(cls, doc: dict[str, Any]) -> "PolicySpec":
+        fields = cls.__dataclass_fields__
+        missing = sorted(set(fields) - set(doc))
+        if missing:
+            raise ValueError(f"policy spec lacks {', '.join(missing)}")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in doc.items()})
+
+
+def probe_env(env_id: str, kwargs: dict, scaling: str = "box") -> tuple[int, int, ActionScaling]:
+    """(obs_dim, act_dim, action scaling) of an env, made once and closed."""
+    env = make_env(env_id, kwargs)
+    try:
+        return (*space_dims(env), ActionScaling.for_space(env.action_space, scaling))
+    finally:
+        env.close()
+
+
+def spec_for_run(cfg: TrainConfig) -> tuple[PolicySpec, ActionScaling]:
+    """The spec of a training config's policy on its env, and the env's action scaling."""
+    obs_dim, act_dim, scaling = probe_env(cfg.env.id, cfg.env.kwargs, cfg.env.action_scaling)
+    return PolicySpec.from_config(cfg.policy, obs_dim, act_dim, scaling), scaling
+
+
+def load_policy(source: str | os.PathLike) -> tuple[TrainConfig, GaussianPolicy, Path]:
+    """(TrainConfig, policy with its trained weights in eval mode, file path) from a run
+    directory or a training checkpoint."""
+    from mimic.learn.checkpoint import CheckpointError, load_checkpoint
+
+    path = _resolve(source)
+    state = load_checkpoint(path)
+    if state.get("kind") != "train" or "policy" not in state.get("networks", {}):
+        raise CheckpointError(f"{path}: a checkpoint without a trained policy")
+    cfg = TrainConfig.model_validate(state["config"])
+    spec, _ = spec_for_run(cfg)
+    weights = state["networks"]["policy"]
+    policy = spec.build()
+    try:
+        policy.load_state_dict(weights)
+    except RuntimeError as e:  # e.g. written by an older build with other buffers
+        raise CheckpointError(f"{path}: its policy does not fit this build: {e}") from None
+    policy.eval()
+    return cfg, policy, path
+
+
+def _resolve(source: str | os.PathLike) -> Path:
+    """A run directory (its latest checkpoint) or a file."""
+    from mimic.jobs.rundir import RunDir
+
+    path = Path(source)
+    if path.is_dir():
+        latest = RunDir(path).latest_checkpoint()
+        if latest is None:
+            raise FileNotFoundError(f"{path}: run directory has no checkpoint (checkpoints/latest)")
+        return latest
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: neither a run directory nor a checkpoint file")
+    return path
