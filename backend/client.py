@@ -7,6 +7,8 @@ from typing import Any
 
 import httpx
 
+from mimic.atomic import save_atomic
+
 
 class ApiError(Exception):
     pass
@@ -92,11 +94,13 @@ class Client:
 
     def _fetch(self, url: str, path: Path) -> Path:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.part")
-        with self.http.stream("GET", url) as r:
-            self._check_stream(r)
-            with tmp.open("wb") as f:
-                for chunk in r.iter_bytes():
-                    f.write(chunk)
-        tmp.replace(path)
+
+        def download(tmp: Path) -> None:
+            with self.http.stream("GET", url) as r:
+                self._check_stream(r)
+                with tmp.open("wb") as f:
+                    for chunk in r.iter_bytes():
+                        f.write(chunk)
+
+        save_atomic(path, download)
         return path

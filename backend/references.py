@@ -21,6 +21,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from backend.models import Checkpoint, MotionUpload
+from mimic.atomic import write_atomic
 
 REFERENCE = re.compile(r"^(upload|checkpoint|job):(.+)$")
 ARTIFACT = re.compile(r"/artifacts/(motions|checkpoints)/([0-9a-f]{32})\.(txt|pt)$")
@@ -36,9 +37,7 @@ def _write(path: Path, data: bytes) -> None:
     if path.exists():
         return
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data)
-    tmp.replace(path)
+    write_atomic(path, data)
 
 
 def _resolve_one(s: Session, home: Path, loc: list, kind: str, key: str) -> str:

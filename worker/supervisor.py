@@ -23,8 +23,9 @@ from backend.metricstore import forget_metrics_after
 from backend.models import CANCELLED, FAILED, SUCCEEDED, Checkpoint, Job
 from backend.queue import JobQueue
 from backend.settings import Settings
+from mimic.atomic import write_atomic
 from mimic.jobs import RunDir
-from mimic.jobs.runner import EXIT_BAD_CONFIG, EXIT_OK, EXIT_STOPPED
+from mimic.jobs.context import EXIT_BAD_CONFIG, EXIT_OK, EXIT_STOPPED
 from worker.evalclips import EvalClips
 from worker.ingest import RunIngest, checkpoint_step, log_tail, read_progress, read_result
 from worker.processes import die_with_parent, is_run_of, kill_group, mimic_command
@@ -81,9 +82,7 @@ class Supervisor:
             )
             if newest is not None and (step is None or newest.step > step):
                 target = rd.checkpoints / newest.filename
-                tmp = target.with_name(f".{target.name}.tmp")
-                tmp.write_bytes(newest.data)
-                tmp.replace(target)
+                write_atomic(target, newest.data)
                 rd.mark_latest(target)
                 step = newest.step
             cut = -1 if step is None else step  # steps are >= 0

@@ -5,14 +5,11 @@ eval records, result.json; docs/run-directory.md) and shows a progress bar.
 """
 
 import argparse
-import signal
 import sys
 from pathlib import Path
 from typing import Any
 
 import yaml
-
-EXIT_STOPPED = 3
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -99,17 +96,16 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def run_training(cfg, run_dir, quiet: bool = False) -> int:
+    """Run the prepared run directory through the job runner, with a progress bar."""
     from tqdm import tqdm
 
-    from mimic.jobs.runner import JobContext, JobStopped
-    from mimic.learn.jobs import run_train
+    from mimic.jobs.context import EXIT_OK, EXIT_STOPPED
+    from mimic.jobs.runner import run_job
 
-    ctx = JobContext(run_dir)
-    previous = signal.signal(signal.SIGTERM, lambda *_: ctx.request_stop())
     done = len({r["step"] for r in run_dir.read_metrics()})
     bar = tqdm(total=cfg.iterations, initial=done, unit="it", file=sys.stderr, disable=quiet)
 
-    def on_iteration(step: int, row: dict[str, float]) -> None:
+    def on_step(step: int, row: dict[str, float]) -> None:
         bar.update(step + 1 - bar.n)
         post = {"samples/s": f"{row.get('samples_per_s', 0):.0f}"}
         if "episode_return" in row:
@@ -119,19 +115,19 @@ def run_training(cfg, run_dir, quiet: bool = False) -> int:
         bar.set_postfix(post)
 
     try:
-        result = run_train(cfg, ctx, on_iteration=on_iteration)
-    except JobStopped as e:
-        bar.close()
-        print(f"stopped; checkpoint {e}; continue with: mimic train --resume {run_dir.path}")
-        return EXIT_STOPPED
+        status = run_job(run_dir.path, on_step=on_step)
     finally:
-        signal.signal(signal.SIGTERM, previous)
         bar.close()
-    run_dir.write_result(result)
+    if status == EXIT_STOPPED:
+        latest = run_dir.latest_checkpoint()
+        print(f"stopped; checkpoint {latest}; continue with: mimic train --resume {run_dir.path}")
+    if status != EXIT_OK:
+        return status
+    result = run_dir.read_result()
     ev = result.get("eval") or {}
     summary = ", ".join(f"{k} {v['mean']:.3f}" for k, v in ev.items() if isinstance(v, dict))
     print(
         f"done: {result['iterations']} iterations, {result['samples']} samples, "
         f"{result['wall_time_s']:.0f} s; eval {summary or '-'}; run dir {run_dir.path}"
     )
-    return 0
+    return EXIT_OK

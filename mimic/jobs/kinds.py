@@ -44,13 +44,13 @@ _KINDS = [
         "train",
         "Train a policy: PPO (DeepMimic), TRPO/NPG, AMP, GAIL/GAIfO or behaviour cloning",
         TrainConfig,
-        "mimic.learn.jobs:run_train",
+        "mimic.jobs.learning:run_train",
     ),
     JobKind(
         "evaluate",
         "Evaluate a trained policy deterministically (return, length, DTW cost, pose error)",
         EvaluateConfig,
-        "mimic.learn.jobs:run_evaluate",
+        "mimic.jobs.learning:run_evaluate",
     ),
 ]
 

@@ -9,13 +9,9 @@ from typing import Any
 
 import yaml
 
+from mimic.atomic import write_atomic
+
 JOB_FILE = "job.yaml"
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)  # readers never see a half-written file
 
 
 class RunDir:
@@ -54,7 +50,7 @@ class RunDir:
     def write_job(self, kind: str, config: dict[str, Any]) -> None:
         self.path.mkdir(parents=True, exist_ok=True)
         text = yaml.safe_dump({"kind": kind, "config": config}, sort_keys=False)
-        _write_atomic(self.job_file, text.encode())
+        write_atomic(self.job_file, text.encode())
 
     def read_job(self) -> tuple[str, dict[str, Any]]:
         doc = yaml.safe_load(self.job_file.read_text())
@@ -97,11 +93,11 @@ class RunDir:
     def truncate_metrics_after(self, step: int) -> None:
         """Drop rows beyond a checkpoint's step before resuming, so steps never repeat."""
         rows = [r for r in self.read_metrics() if r["step"] <= step]
-        _write_atomic(self.metrics_file, "".join(json.dumps(r) + "\n" for r in rows).encode())
+        write_atomic(self.metrics_file, "".join(json.dumps(r) + "\n" for r in rows).encode())
 
     def progress(self, done: float, total: float, unit: str = "") -> None:
         doc = {"done": done, "total": total, "unit": unit}
-        _write_atomic(self.path / "progress.json", json.dumps(doc).encode())
+        write_atomic(self.path / "progress.json", json.dumps(doc).encode())
 
     # -- checkpoints ---------------------------------------------------------------------
     def checkpoint_path(self, step: int) -> Path:
@@ -109,7 +105,7 @@ class RunDir:
 
     def mark_latest(self, path: Path) -> None:
         """Call after the checkpoint file itself has been written atomically."""
-        _write_atomic(self.checkpoints / "latest", path.name.encode())
+        write_atomic(self.checkpoints / "latest", path.name.encode())
 
     def latest_checkpoint(self) -> Path | None:
         marker = self.path / "checkpoints" / "latest"
@@ -120,7 +116,7 @@ class RunDir:
 
     # -- result --------------------------------------------------------------------------
     def write_result(self, result: dict[str, Any]) -> None:
-        _write_atomic(self.path / "result.json", json.dumps(result, indent=2).encode())
+        write_atomic(self.path / "result.json", json.dumps(result, indent=2).encode())
 
     def read_result(self) -> dict[str, Any] | None:
         path = self.path / "result.json"

@@ -14,6 +14,8 @@ uninterrupted one bit for bit. Logged per step: loss = mean((A w - b)^2) and gra
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from mimic.atomic import save_atomic
+
 
 class SyntheticConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
@@ -52,7 +54,7 @@ def _sgd_step(
 def run(config: SyntheticConfig, ctx) -> dict:
     import torch
 
-    from mimic.jobs.runner import JobStopped
+    from mimic.jobs.context import JobStopped
 
     run_dir = ctx.run_dir
     run_dir.path.mkdir(parents=True, exist_ok=True)
@@ -71,10 +73,8 @@ def run(config: SyntheticConfig, ctx) -> dict:
 
     def save(step: int) -> None:
         path = run_dir.checkpoint_path(step)
-        tmp = path.with_name(f".{path.name}.tmp")
         state = {"w": torch.from_numpy(w), "step": step, "wall_time": run_dir.wall_time()}
-        torch.save(state, tmp)
-        tmp.replace(path)
+        save_atomic(path, lambda tmp: torch.save(state, tmp))
         run_dir.mark_latest(path)
 
     loss = float(np.mean((a @ w - b) ** 2))

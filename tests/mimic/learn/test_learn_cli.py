@@ -118,7 +118,7 @@ def test_evaluate_job_writes_its_record_and_clip(tmp_path):
     clip = job.path / "clips" / "eval.mp4"
     assert clip.stat().st_size > 1000 and clip.with_suffix(".png").exists()
     assert job.read_result()["return"]["mean"] == record["return"]["mean"]
-    # a job on a missing source fails with the reason and no result
+    # a job on a missing source is a bad config: exit status 2, the field named, no result
     bad = RunDir(tmp_path / "bad_job")
     bad.write_job("evaluate", {"source": str(tmp_path / "nothing")})
     proc = subprocess.run(
@@ -126,6 +126,7 @@ def test_evaluate_job_writes_its_record_and_clip(tmp_path):
         capture_output=True,
         text=True,
     )
-    assert proc.returncode not in (0, 2, 3)
-    assert "neither a run directory nor a checkpoint file" in proc.stderr
+    assert proc.returncode == 2
+    assert "config error in source:" in proc.stdout
+    assert "neither a run directory nor a checkpoint file" in proc.stdout
     assert bad.read_result() is None

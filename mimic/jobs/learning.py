@@ -1,21 +1,17 @@
-"""Run functions of the `train` and `evaluate` job kinds (mimic/jobs/runner.py protocol)."""
+"""Run functions of the `train` and `evaluate` job kinds (mimic/jobs/context.py protocol)."""
 
-from collections.abc import Callable
 from typing import Any
 
-from mimic.jobs.runner import JobContext, JobStopped
+from mimic.errors import ConfigError
+from mimic.jobs.context import JobContext, JobStopped
 from mimic.learn.config import EvaluateConfig, TrainConfig
 
 
-def run_train(
-    config: TrainConfig,
-    ctx: JobContext,
-    on_iteration: Callable[[int, dict[str, float]], None] | None = None,
-) -> dict[str, Any]:
+def run_train(config: TrainConfig, ctx: JobContext) -> dict[str, Any]:
     from mimic.learn.train import TrainingStopped, train
 
     try:
-        return train(config, ctx.run_dir, should_stop=ctx.should_stop, on_iteration=on_iteration)
+        return train(config, ctx.run_dir, should_stop=ctx.should_stop, on_iteration=ctx.on_step)
     except TrainingStopped as e:
         raise JobStopped(str(e)) from None
 
@@ -23,11 +19,15 @@ def run_train(
 def run_evaluate(config: EvaluateConfig, ctx: JobContext) -> dict[str, Any]:
     import torch
 
+    from mimic.learn.checkpoint import CheckpointError
     from mimic.learn.evaluate import evaluate_policy, write_eval_record
     from mimic.learn.policy import load_policy
 
     torch.set_num_threads(1)
-    cfg, policy, path = load_policy(config.source)
+    try:
+        cfg, policy, path = load_policy(config.source)
+    except (CheckpointError, FileNotFoundError) as e:
+        raise ConfigError("source", str(e)) from None
     video = ctx.run_dir.clips / f"{config.name}.mp4" if config.video else None
     ctx.progress(0, config.episodes, "episodes")
     record = evaluate_policy(
