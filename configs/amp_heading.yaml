@@ -1,12 +1,12 @@
 # AMP with a heading/speed task (spec §10, §13; ct_agent_humanoid_amp_tasks, scene heading_amp)
 # on the run clip: r = 0.5·r_style + 0.5·r_task, γ = 0.99. The env returns the task reward
-# alone (style_weight 0, task_weight 1) and the learner mixes in its own style reward.
+# and the learner mixes in its own style reward (task_reward_lerp 0.5).
 # Deviations: Adam step sizes (original: momentum SGD, actor 4e-6, critic 2e-5, disc 1e-5);
 # the original trains on a dataset of run clips, here the single shipped run clip; value
 # targets clipped to [0, 2]/(1-γ); two-hour wall limit.
 env:
   id: mimic/HumanoidHeadingAMP-v0
-  kwargs: {motion: run, horizon: 20.0, style_weight: 0.0, task_weight: 1.0}
+  kwargs: {motion: run, horizon: 20.0}
   action_scaling: none
 algo:
   name: amp

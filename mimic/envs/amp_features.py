@@ -162,6 +162,21 @@ def expert_amp_observations(
     return amp_features_at_times(motion, t, layout, control_dt, local_root)
 
 
+@dataclass(frozen=True)
+class ExpertTransitions:
+    """AMP's expert data: transitions of a clip one control period apart, t ~ U[0, T], with
+    the root convention of the env they are compared with (mimic.envs.HumanoidAMPEnv)."""
+
+    motion: Motion
+    control_dt: float
+    local_root: bool
+    size = TRANSITION_SIZE
+
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        x = expert_amp_observations(self.motion, n, rng, self.control_dt, self.local_root)
+        return np.asarray(x, dtype=np.float32)
+
+
 def amp_features_at_times(
     motion: Motion,
     times: np.ndarray,

@@ -26,6 +26,7 @@ from gymnasium.utils import EzPickle
 from mimic.characters.mjcf import TIMESTEP
 from mimic.envs import step_kernel, termination
 from mimic.envs.action import ActionMap
+from mimic.envs.amp_features import POSE_BLOCK, TRANSITION_SIZE, VEL_BLOCK
 from mimic.envs.character_state import CharacterState
 from mimic.envs.character_state import heading as heading_of
 from mimic.envs.model import build_env_model
@@ -169,7 +170,8 @@ class HumanoidEnv(gym.Env, EzPickle):
         self._dtw[0, 0] = 0.0
         self._dtw_samples = np.zeros((2, self.horizon_steps + 1, sk.num_joints, 3))
         # per step: AMP blocks of this and the previous state, imitation error terms
-        self._amp_cur, self._amp_prev = np.zeros(113), np.zeros(113)
+        block = POSE_BLOCK + VEL_BLOCK
+        self._amp_cur, self._amp_prev = np.zeros(block), np.zeros(block)
         self._errors = np.zeros(len(step_kernel.ERRORS))
 
         self._settings = RenderSettings(width=render_width, height=render_height)
@@ -330,7 +332,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         """(s_t, s_{t−1}) features; this step's block becomes the previous one."""
         sim = self._sim
         sim.amp_block(self._amp_cur)
-        out = np.empty(226, dtype=np.float32)
+        out = np.empty(TRANSITION_SIZE, dtype=np.float32)
         dh = sim.heading - self._amp_prev_heading
         step_kernel.amp_transition(self._amp_cur, self._amp_prev, dh, sim.turned, out)
         self._amp_cur, self._amp_prev = self._amp_prev, self._amp_cur

@@ -5,7 +5,8 @@ Goal (3), appended to the observation: [cos Δ, −sin Δ, v*], Δ = target head
 heading. The target changes every U[0.2, 0.5] s: with probability 0.01 a sharp turn U[−π, π],
 else Δheading ~ N(0, 0.15); the speed v* ~ U[1, 5] m/s is redrawn with probability 0.02.
 Task reward exp(−k·max(0, v* − u)²), k = 0.25, u = COM speed along the target direction over
-the last control step; 0 if u <= 0 or fallen. Reward = 0.5·r_style + 0.5·r_task by default.
+the last control step; 0 if u <= 0 or fallen. The env's reward is r_task; the AMP learner
+mixes in its style reward (DeepMimic: 0.5·r_style + 0.5·r_task, algo.task_reward_lerp 0.5).
 Observations and AMP features keep the root in the heading frame (humanoid3d_ctrl,
 local-root AMP features); resets turn the reference to a random heading.
 """
@@ -30,11 +31,9 @@ class HumanoidHeadingAMPEnv(HumanoidAMPEnv):
     goal_size = 3
     goal_bounds = ((-1.0, -1.0, 0.0), (1.0, 1.0, SPEED_RANGE[1]))
 
-    def __init__(self, motion="run", style_weight: float = 0.5, task_weight: float = 0.5, **kwargs):
+    def __init__(self, motion="run", **kwargs):
         kwargs.setdefault("episode_metrics", False)  # DeepMimic has no DTW test in task scenes
-        super().__init__(
-            motion=motion, style_weight=style_weight, task_weight=task_weight, **kwargs
-        )
+        super().__init__(motion=motion, **kwargs)
 
     def _reset_task(self) -> None:
         rng = self.np_random

@@ -1,5 +1,5 @@
-"""Rewards as pure functions: DeepMimic's 5-term imitation reward (spec §5), AMP's style
-reward (spec §10) and the heading task reward (spec §13).
+"""Rewards as pure functions: DeepMimic's 5-term imitation reward (spec §5) and the heading
+task reward (spec §13). AMP's style reward is the learner's (mimic/learn/amp.py).
 
 Imitation, simulated character 0 against reference 1 at the same time:
   r = Σ_k w_k·exp(−s_k·E_k) / Σ_k w_k, default w = pose 0.5, velocity 0.05,
@@ -87,11 +87,6 @@ def imitation_reward(
     terms = {k: math.exp(-IMITATION_SCALES[k] * errors[k]) for k in IMITATION_SCALES}
     total = sum(weights[k] * terms[k] for k in terms) / sum(weights.values())
     return total, terms
-
-
-def style_reward(logit: float) -> float:
-    """AMP's least-squares style reward 2·max(0, 1 − 0.25·(d − 1)²) ∈ [0, 2]."""
-    return 2.0 * max(0.0, 1.0 - 0.25 * (float(logit) - 1.0) ** 2)
 
 
 def heading_task_reward(

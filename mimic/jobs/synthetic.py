@@ -12,9 +12,12 @@ uninterrupted one bit for bit. Logged per step: loss = mean((A w - b)^2) and gra
 """
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from mimic.atomic import save_atomic
+from mimic.errors import field_error
+
+MAX_PROBLEM_NUMBERS = 1 << 24
 
 
 class SyntheticConfig(BaseModel):
@@ -22,12 +25,23 @@ class SyntheticConfig(BaseModel):
 
     steps: int = Field(200, ge=1, le=10_000_000, description="number of logged steps")
     work: int = Field(20, ge=1, le=100_000, description="SGD updates per step (CPU per step)")
-    checkpoint_every: int = Field(20, ge=1, description="steps between checkpoints")
+    checkpoint_every: int = Field(20, ge=1, le=10_000_000, description="steps between checkpoints")
     rows: int = Field(2048, ge=8, le=1_000_000)
     dim: int = Field(64, ge=1, le=4096)
-    batch: int = Field(64, ge=1)
+    batch: int = Field(64, ge=1, le=65_536)
     lr: float = Field(0.01, gt=0, le=1.0)
-    seed: int = 0
+    seed: int = Field(0, ge=0, le=2**32 - 1)
+
+    @model_validator(mode="after")
+    def _problem_fits(self):
+        if self.rows * self.dim > MAX_PROBLEM_NUMBERS:  # A is rows × dim float64
+            raise field_error(
+                ("rows",),
+                f"rows × dim = {self.rows * self.dim:,} numbers; at most "
+                f"{MAX_PROBLEM_NUMBERS:,} ({MAX_PROBLEM_NUMBERS * 8 >> 20} MiB)",
+                self.rows,
+            )
+        return self
 
 
 def _problem(config: SyntheticConfig) -> tuple[np.ndarray, np.ndarray]:

@@ -9,7 +9,9 @@ least-squares discriminator over 226-D transition features φ(s_t, s_{t-1}).
     r       = (1 - λ)·r_style + λ·r_task
 
 Agent features come from the env's info["amp_obs"]; expert features are drawn from the clip
-(one per agent step) by the env's expert sampler. Both go through fixed-size replay buffers.
+(one per agent step) by the env's ExpertTransitions. Both go through fixed-size replay
+buffers. The discriminator and the style reward are this learner's alone: the env's reward is
+the task reward r_task.
 """
 
 import json
@@ -18,9 +20,9 @@ import math
 import numpy as np
 import torch
 
+from mimic.envs.amp_features import ExpertTransitions
 from mimic.learn.adversarial import AdversarialCheckpoint
-from mimic.learn.config import AMPConfig, TrainConfig
-from mimic.learn.env_factory import make_env
+from mimic.learn.config import AMPConfig
 from mimic.learn.networks import (
     Discriminator,
     GaussianPolicy,
@@ -48,41 +50,23 @@ def style_reward(logits: torch.Tensor, scale: float) -> torch.Tensor:
     return scale * (1 - 0.25 * (logits - 1).pow(2)).clamp_min(0)
 
 
-class ExpertSampler:
-    """Expert AMP features from the env's clip, t ~ U[0, T] (mimic.envs.expert_amp_observations
-    with the env's motion, control period and root-frame setting)."""
-
-    def __init__(self, env_id: str, kwargs: dict, seed: int):
-        env = make_env(env_id, kwargs)
-        u = env.unwrapped
-        if not all(hasattr(u, a) for a in ("motion", "control_dt", "local_root_amp")):
-            env.close()
-            raise ValueError(
-                f"env {env_id!r} has no clip to draw expert AMP features from; AMP needs "
-                "one of MimicLab's humanoid envs (mimic/HumanoidAMP-v0, ...)"
-            )
-        self.motion, self.control_dt, self.local_root = u.motion, u.control_dt, u.local_root_amp
-        env.close()
-        self.rng = np.random.default_rng([seed, 0xA3])
-
-    def __call__(self, n: int) -> np.ndarray:
-        from mimic.envs import expert_amp_observations
-
-        x = expert_amp_observations(self.motion, n, self.rng, self.control_dt, self.local_root)
-        return np.asarray(x, dtype=np.float32)
-
-
 class AMP(AdversarialCheckpoint):
     info_keys = ["amp_obs"]
     needs_rollouts = True
 
     def __init__(
-        self, policy: GaussianPolicy, value: ValueFunction, cfg: AMPConfig, train: TrainConfig
+        self,
+        policy: GaussianPolicy,
+        value: ValueFunction,
+        cfg: AMPConfig,
+        expert: ExpertTransitions,
+        seed: int,
     ):
         self.cfg = cfg
         self.ppo = PPO(policy, value, cfg)
-        self.expert = ExpertSampler(train.env.id, train.env.kwargs, train.seed)
-        dim = self.expert(1).shape[1]
+        self.expert = expert
+        self.expert_rng = np.random.default_rng([seed, 0xA3])
+        dim = expert.size
         d = cfg.disc
         self.disc = Discriminator(dim, d.hidden, d.init_output_scale, d.obs_norm_samples)
         self.disc.to(device_of(policy))
@@ -93,7 +77,7 @@ class AMP(AdversarialCheckpoint):
     def update(self, batch: Batch, generator: torch.Generator) -> dict[str, float]:
         cfg = self.cfg
         agent = torch.as_tensor(batch.extras["amp_obs"])  # buffers live on the CPU
-        expert = torch.as_tensor(self.expert(len(batch)))
+        expert = torch.as_tensor(self.expert.sample(len(batch), self.expert_rng))
         dev = device_of(self.disc)
         self.disc.in_norm.update(torch.cat([expert, agent]).to(dev))
         with torch.no_grad():
@@ -151,10 +135,10 @@ class AMP(AdversarialCheckpoint):
         return {
             "expert_buffer": self.expert_buffer.state(),
             "agent_buffer": self.agent_buffer.state(),
-            "expert_rng": json.dumps(self.expert.rng.bit_generator.state),
+            "expert_rng": json.dumps(self.expert_rng.bit_generator.state),
         }
 
     def load_extra_state(self, state: dict) -> None:
         self.expert_buffer.load_state(state["expert_buffer"])
         self.agent_buffer.load_state(state["agent_buffer"])
-        self.expert.rng.bit_generator.state = json.loads(state["expert_rng"])
+        self.expert_rng.bit_generator.state = json.loads(state["expert_rng"])

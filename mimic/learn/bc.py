@@ -10,8 +10,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from mimic.learn.config import BCConfig, TrainConfig
-from mimic.learn.expert import load_expert_data
+from mimic.learn.config import BCConfig
 from mimic.learn.networks import GaussianPolicy, device_of, weight_l2
 
 
@@ -23,10 +22,9 @@ class BehaviourCloning:
     info_keys: list[str] = []
     needs_rollouts = False
 
-    def __init__(self, policy: GaussianPolicy, cfg: BCConfig, train: TrainConfig):
+    def __init__(self, policy: GaussianPolicy, cfg: BCConfig, data: dict[str, np.ndarray]):
+        """`data`: the demonstrations (obs, actions; mimic.learn.expert)."""
         self.policy, self.cfg = policy, cfg
-        env = train.env
-        data = load_expert_data(cfg.expert, env.id, env.kwargs, env.action_scaling, train.seed)
         self.obs = torch.as_tensor(data["obs"], device=device_of(policy))
         self.actions = torch.as_tensor(data["actions"], device=device_of(policy))
         if self.obs.shape[1] != policy.obs_norm.mean.shape[0]:

@@ -2,7 +2,7 @@
 
 This module imports neither torch nor MuJoCo, so the API can validate submissions and
 publish the JSON schema. Defaults follow the original DeepMimic/AMP agents
-(reference/deepmimic-spec.md §10-§11) where that makes sense for any task; every
+(docs/deepmimic-reference.md, PPO and AMP) where that makes sense for any task; every
 deliberate deviation is written next to its field:
 
 * Adam instead of TensorFlow's momentum SGD for actor, critic and discriminator. The
@@ -16,42 +16,62 @@ deliberate deviation is written next to its field:
   directly ("none"). The bound loss keeps the mean inside the policy's bounds either way.
 """
 
-from typing import Annotated, Any, Literal
+from pathlib import Path
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    field_validator,
+    model_validator,
+)
+
+from mimic.errors import field_error
+from mimic.learn.env_config import AMP_ENV_IDS, EnvConfig
+from mimic.learn.memory import MAX_JOB_MEMORY_VAR, max_job_memory_bytes, memory_estimate
+
+# Upper bounds on sizes: far above what a run on one machine uses (DeepMimic: 4096 samples per
+# iteration, 1024-512 layers, 16 workers), low enough that no single field exhausts a machine.
+MAX_LAYERS, MAX_WIDTH = 8, 16_384
+MAX_SAMPLES = 1 << 20
+MAX_SEED = 2**32 - 1
+Hidden = Annotated[
+    list[Annotated[int, Field(ge=1, le=MAX_WIDTH)]], Field(min_length=1, max_length=MAX_LAYERS)
+]
 
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
 
-class EnvConfig(_Strict):
-    id: str = Field(
-        "InvertedPendulum-v5",
-        description="Gymnasium id: a Gymnasium task or a MimicLab env (mimic/HumanoidImitate-v0)",
-    )
-    kwargs: dict[str, Any] = Field(default_factory=dict, description="keyword args of gym.make")
-    action_scaling: Literal["box", "none"] = Field(
-        "box",
-        description="box: the policy's [-1, 1] maps linearly onto the env's action box; "
-        "none: the policy acts in the env's own units (MimicLab envs are already normalised "
-        "like DeepMimic's network outputs)",
-    )
+def existing_source(value: str) -> str:
+    """A run directory with a checkpoint, or a file (checked here; its content at run time)."""
+    path = Path(value)
+    if path.is_dir():
+        if not (path / "checkpoints" / "latest").is_file():
+            raise ValueError(f"{value}: run directory has no checkpoint (checkpoints/latest)")
+    elif not path.is_file():
+        raise ValueError(f"{value}: neither a run directory nor a checkpoint file")
+    return value
 
 
 class PolicyConfig(_Strict):
-    hidden: list[int] = Field([1024, 512], min_length=1, description="actor hidden layer sizes")
-    value_hidden: list[int] = Field([1024, 512], min_length=1, description="critic hidden sizes")
+    hidden: Hidden = Field([1024, 512], description="actor hidden layer sizes")
+    value_hidden: Hidden = Field([1024, 512], description="critic hidden sizes")
     activation: Literal["relu", "tanh"] = "relu"
-    init_std: float = Field(0.05, gt=0, description="action std in normalised action units")
+    init_std: float = Field(0.05, gt=0, le=100, description="action std in normalised action units")
     learn_std: bool = Field(False, description="DeepMimic keeps the std fixed at 0.05")
     init_output_scale: float = Field(
-        0.01, gt=0, description="policy mean layer initialised U[-s, s] (DeepMimic: 0.01)"
+        0.01, gt=0, le=100, description="policy mean layer initialised U[-s, s] (DeepMimic: 0.01)"
     )
     obs_norm_samples: int = Field(
-        1_000_000, ge=0, description="observation normaliser stops updating after this many"
+        1_000_000,
+        ge=0,
+        le=10**15,
+        description="observation normaliser stops updating after this many",
     )
-    obs_norm_std_floor: float = Field(0.02, gt=0)
+    obs_norm_std_floor: float = Field(0.02, gt=0, le=1e6)
 
 
 class ExplorationConfig(_Strict):
@@ -61,7 +81,7 @@ class ExplorationConfig(_Strict):
 
     rate_begin: float = Field(1.0, ge=0, le=1)
     rate_end: float = Field(1.0, ge=0, le=1)
-    anneal_samples: float = Field(64e6, gt=0)
+    anneal_samples: float = Field(64e6, gt=0, le=1e15)
 
     def rate(self, samples: float) -> float:
         frac = min(samples / self.anneal_samples, 1.0)
@@ -69,10 +89,14 @@ class ExplorationConfig(_Strict):
 
 
 class RolloutConfig(_Strict):
-    samples_per_iter: int = Field(4096, ge=1, description="samples per iteration, all envs")
-    num_envs: int = Field(8, ge=1, description="parallel env copies (each with its own seed)")
+    samples_per_iter: int = Field(
+        4096, ge=1, le=MAX_SAMPLES, description="samples per iteration, all envs"
+    )
+    num_envs: int = Field(
+        8, ge=1, le=1024, description="parallel env copies (each with its own seed)"
+    )
     num_workers: int = Field(
-        0, ge=0, description="worker processes for the envs; 0 steps them in this process"
+        0, ge=0, le=256, description="worker processes for the envs; 0 steps them in this process"
     )
     finish_episodes: bool = Field(
         False,
@@ -80,7 +104,10 @@ class RolloutConfig(_Strict):
         "(DeepMimic trains on whole episodes); otherwise the last step is a truncation",
     )
     max_episode_steps_cap: int = Field(
-        2000, ge=1, description="with finish_episodes, at most this many extra steps per env"
+        2000,
+        ge=1,
+        le=100_000,
+        description="with finish_episodes, at most this many extra steps per env",
     )
     exploration: ExplorationConfig = Field(default_factory=ExplorationConfig)
 
@@ -100,16 +127,25 @@ class ExpertConfig(_Strict):
         description="checkpoint: roll out a trained policy (run dir or .pt); dataset: an .npz "
         "with obs, actions (and next_obs); linear: a = gain @ obs + bias + noise"
     )
-    path: str | None = Field(None, description="run dir / checkpoint / .npz for those sources")
-    gain: list[list[float]] | None = None
-    bias: list[float] | None = None
-    noise_std: float = Field(0.0, ge=0)
-    episodes: int = Field(20, ge=1, description="episodes rolled out from a policy expert")
+    path: str | None = Field(
+        None, max_length=4096, description="run dir / checkpoint / .npz for those sources"
+    )
+    gain: list[Annotated[list[float], Field(max_length=4096)]] | None = Field(None, max_length=4096)
+    bias: list[float] | None = Field(None, max_length=4096)
+    noise_std: float = Field(0.0, ge=0, le=1e6)
+    episodes: int = Field(
+        20, ge=1, le=100_000, description="episodes rolled out from a policy expert"
+    )
 
     @model_validator(mode="after")
     def _fields_for_source(self):
         if self.source in ("checkpoint", "dataset") and not self.path:
             raise ValueError(f"expert source {self.source!r} needs 'path'")
+        if self.source in ("checkpoint", "dataset"):
+            try:
+                existing_source(self.path)
+            except ValueError as e:
+                raise field_error(("path",), str(e), self.path) from None
         if self.source == "linear" and self.gain is None:
             raise ValueError("expert source 'linear' needs 'gain' (action_dim x obs_dim)")
         return self
@@ -120,8 +156,8 @@ class PPOConfig(_Strict):
     gamma: float = Field(0.95, gt=0, lt=1, description="discount γ (DeepMimic imitation 0.95)")
     lam: float = Field(0.95, ge=0, le=1, description="λ of TD(λ) and GAE")
     clip_ratio: float = Field(0.2, gt=0, lt=1, description="PPO ratio clip ε")
-    epochs: int = Field(1, ge=1)
-    minibatch_size: int = Field(256, ge=1)
+    epochs: int = Field(1, ge=1, le=1000)
+    minibatch_size: int = Field(256, ge=1, le=MAX_SAMPLES)
     actor_lr: float = Field(2e-5, gt=0, description="Adam (DeepMimic: SGD+momentum 2e-6)")
     critic_lr: float = Field(1e-3, gt=0, description="Adam (DeepMimic: SGD+momentum 5e-4)")
     actor_weight_decay: float = Field(5e-4, ge=0, description="½‖W‖², weights only")
@@ -153,37 +189,39 @@ class TRPOConfig(_Strict):
     gamma: float = Field(0.99, gt=0, lt=1)
     lam: float = Field(0.97, ge=0, le=1)
     max_kl: float = Field(0.01, gt=0, description="trust region δ on the mean KL")
-    cg_iters: int = Field(10, ge=1)
+    cg_iters: int = Field(10, ge=1, le=1000)
     cg_damping: float = Field(0.1, ge=0, description="F + damping·I in the products")
-    backtrack_iters: int = Field(10, ge=1)
+    backtrack_iters: int = Field(10, ge=1, le=1000)
     backtrack_coef: float = Field(0.8, gt=0, lt=1)
     critic_lr: float = Field(1e-3, gt=0, description="Adam")
-    critic_epochs: int = Field(5, ge=1)
-    minibatch_size: int = Field(256, ge=1)
+    critic_epochs: int = Field(5, ge=1, le=1000)
+    minibatch_size: int = Field(256, ge=1, le=MAX_SAMPLES)
     critic_weight_decay: float = Field(0.0, ge=0)
     normalize_advantages: bool = True
     reward_range: tuple[float, float] | None = None
 
 
 class DiscriminatorConfig(_Strict):
-    hidden: list[int] = Field([1024, 512], min_length=1)
+    hidden: Hidden = Field([1024, 512])
     lr: float = Field(2e-5, gt=0, description="Adam (AMP: SGD+momentum 1e-5)")
-    batch_size: int = Field(256, ge=1, description="expert and agent samples per step")
+    batch_size: int = Field(
+        256, ge=1, le=MAX_SAMPLES, description="expert and agent samples per step"
+    )
     steps_per_batch: float = Field(
-        2.0, gt=0, description="ceil(this × samples/iter / batch_size) steps per iteration"
+        2.0, gt=0, le=1000, description="ceil(this × samples/iter / batch_size) steps per iteration"
     )
     weight_decay: float = Field(5e-4, ge=0, description="½ Σ‖W‖² over all weight matrices")
     logit_reg: float = Field(0.05, ge=0, description="½‖W_logit‖² of the output layer")
-    init_output_scale: float = Field(1.0, gt=0)
-    obs_norm_samples: int = Field(1_000_000, ge=0)
+    init_output_scale: float = Field(1.0, gt=0, le=100)
+    obs_norm_samples: int = Field(1_000_000, ge=0, le=10**15)
 
 
 class AMPConfig(PPOConfig):
     name: Literal["amp"] = "amp"  # type: ignore[assignment]
     disc: DiscriminatorConfig = Field(default_factory=DiscriminatorConfig)
     grad_penalty: float = Field(10.0, ge=0, description="½·mean‖∇D(x_expert)‖² weight")
-    expert_buffer: int = Field(100_000, ge=1)
-    agent_buffer: int = Field(100_000, ge=1)
+    expert_buffer: int = Field(100_000, ge=1, le=10_000_000)
+    agent_buffer: int = Field(100_000, ge=1, le=10_000_000)
     style_reward_scale: float = Field(2.0, gt=0, description="r = s·max(0, 1 - ¼(d - 1)²)")
     task_reward_lerp: float = Field(
         0.0, ge=0, le=1, description="r = (1-λ)·r_style + λ·r_task (0 for pure imitation)"
@@ -205,8 +243,8 @@ class GAILConfig(PPOConfig):
 class BCConfig(_Strict):
     name: Literal["bc"] = "bc"
     expert: ExpertConfig
-    epochs_per_iter: int = Field(1, ge=1, description="passes over the data per iteration")
-    batch_size: int = Field(256, ge=1)
+    epochs_per_iter: int = Field(1, ge=1, le=1000, description="passes over the data per iteration")
+    batch_size: int = Field(256, ge=1, le=MAX_SAMPLES)
     lr: float = Field(1e-3, gt=0, description="Adam")
     weight_decay: float = Field(0.0, ge=0)
 
@@ -223,27 +261,67 @@ class TrainConfig(_Strict):
     algo: AlgoConfig = Field(default_factory=PPOConfig)
     policy: PolicyConfig = Field(default_factory=PolicyConfig)
     rollout: RolloutConfig = Field(default_factory=RolloutConfig)
-    iterations: int = Field(100, ge=1)
-    seed: int = Field(0, ge=0)
-    checkpoint_every: int = Field(10, ge=1, description="iterations between checkpoints")
-    keep_checkpoints: int | None = Field(
-        None, ge=1, description="delete all but the newest N checkpoint files (None: keep all)"
+    iterations: int = Field(100, ge=1, le=100_000_000)
+    seed: int = Field(0, ge=0, le=MAX_SEED)
+    checkpoint_every: int = Field(
+        10, ge=1, le=100_000_000, description="iterations between checkpoints"
     )
-    eval_every: int = Field(0, ge=0, description="iterations between evaluations (0: at end)")
-    eval_episodes: int = Field(8, ge=0)
+    keep_checkpoints: int | None = Field(
+        None,
+        ge=1,
+        le=1_000_000,
+        description="delete all but the newest N checkpoint files (None: keep all)",
+    )
+    eval_every: int = Field(
+        0, ge=0, le=100_000_000, description="iterations between evaluations (0: at end)"
+    )
+    eval_episodes: int = Field(8, ge=0, le=10_000)
     max_wall_time_s: float | None = Field(
-        None, gt=0, description="stop cleanly (checkpoint + result) after this much wall time"
+        None,
+        gt=0,
+        le=366 * 86400,
+        description="stop cleanly (checkpoint + result) after this much wall time",
     )
     device: Literal["cpu", "cuda", "auto"] = "cpu"
-    torch_threads: int = Field(1, ge=1, description="torch threads of the learner process")
+    torch_threads: int = Field(1, ge=1, le=256, description="torch threads of the learner process")
+
+    @model_validator(mode="after")
+    def _amp_needs_a_clip(self):
+        if self.algo.name == "amp" and self.env.id not in AMP_ENV_IDS:
+            raise field_error(
+                ("env", "id"),
+                f"AMP draws its expert transitions from an AMP env's clip; use one of "
+                f"{', '.join(AMP_ENV_IDS)}, not {self.env.id!r}",
+                self.env.id,
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _fits_in_memory(self):
+        needs = memory_estimate(self)
+        total, limit = sum(needs.values()), max_job_memory_bytes()
+        if total > limit:
+            field, most = max(needs.items(), key=lambda kv: kv[1])
+            raise field_error(
+                field,
+                f"this run needs at least {total / 2**30:.2f} GiB ({most / 2**30:.2f} GiB "
+                f"from {'.'.join(field)}), above the limit of {limit / 2**30:.2f} GiB "
+                f"({MAX_JOB_MEMORY_VAR}; see mimic/learn/memory.py)",
+                None,
+            )
+        return self
 
 
 class EvaluateConfig(_Strict):
     """The `evaluate` job: a deterministic policy for K episodes (spec §12 metrics)."""
 
-    source: str = Field(description="a training run directory or a checkpoint file")
-    episodes: int = Field(8, ge=1)
-    seed: int = Field(12345, ge=0)
+    source: str = Field(
+        max_length=4096,
+        description="a training run directory, a checkpoint file or a shipped policy (policy:NAME)",
+    )
+    episodes: int = Field(8, ge=1, le=10_000)
+    seed: int = Field(12345, ge=0, le=MAX_SEED)
     video: bool = Field(False, description="also write clips/eval.mp4 of the first episode")
+    _source_exists = field_validator("source")(existing_source)
     video_seconds: float = Field(10.0, gt=0, le=120)
     name: str = Field("eval", pattern=r"^[A-Za-z0-9_.-]+$", description="record/clip name")

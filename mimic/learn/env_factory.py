@@ -1,20 +1,47 @@
 """Making environments by Gymnasium id, and mapping normalised actions onto their box."""
 
+import importlib
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 
+from mimic.errors import ConfigError
+from mimic.learn.env_config import ENGINE_ENV_IDS, OPTIONS, EnvOptions, allowed
 
-def make_env(env_id: str, kwargs: dict[str, Any] | None = None, **extra: Any) -> gym.Env:
-    """gym.make, after registering MimicLab's own envs when the id asks for them."""
+if TYPE_CHECKING:  # mimic.envs (MuJoCo, compiled kernels) is imported only for its ids
+    from mimic.envs.amp_features import ExpertTransitions
+
+
+def make_env(
+    env_id: str, kwargs: EnvOptions | dict[str, Any] | None = None, **extra: Any
+) -> gym.Env:
+    """gym.make of an allowed id (mimic/learn/env_config.py), after registering MimicLab's
+    envs; an env that refuses its options is a ConfigError of env.kwargs."""
+    if not (allowed(env_id) or env_id in ENGINE_ENV_IDS):
+        raise ConfigError("env.id", f"env id {env_id!r} is not allowed (mimic/learn/env_config.py)")
     if env_id.startswith("mimic/"):
         import mimic.envs  # noqa: F401  (registers the mimic/ namespace)
+    options = kwargs.gym_kwargs() if isinstance(kwargs, EnvOptions) else dict(kwargs or {})
     try:
-        return gym.make(env_id, **(kwargs or {}), **extra)
-    except gym.error.Error as e:
-        raise ValueError(f"cannot make env {env_id!r}: {e}") from None
+        return gym.make(env_id, **options, **extra)
+    except (gym.error.Error, ValueError, TypeError) as e:
+        raise ConfigError("env.kwargs", f"cannot make env {env_id!r}: {e}") from None
+
+
+def expert_transitions(env_id: str, kwargs: EnvOptions | dict[str, Any]) -> "ExpertTransitions":
+    """The expert AMP transitions an env offers from its clip (HumanoidAMPEnv and subclasses)."""
+    import mimic.envs  # noqa: F401
+
+    env_cls = gym.spec(env_id).entry_point
+    if isinstance(env_cls, str):
+        module, name = env_cls.split(":")
+        env_cls = getattr(importlib.import_module(module), name)
+    if not hasattr(env_cls, "expert_transitions"):
+        raise ConfigError("env.id", f"env {env_id!r} has no clip to draw expert AMP features from")
+    options = kwargs if isinstance(kwargs, EnvOptions) else OPTIONS[env_id].model_validate(kwargs)
+    return env_cls.expert_transitions(options.motion, options.control_hz)
 
 
 @dataclass(frozen=True)

@@ -14,8 +14,7 @@ import torch
 import torch.nn.functional as F
 
 from mimic.learn.adversarial import AdversarialCheckpoint
-from mimic.learn.config import GAILConfig, TrainConfig
-from mimic.learn.expert import load_expert_data
+from mimic.learn.config import GAILConfig
 from mimic.learn.networks import (
     Discriminator,
     GaussianPolicy,
@@ -42,12 +41,15 @@ class GAIL(AdversarialCheckpoint):
     needs_rollouts = True
 
     def __init__(
-        self, policy: GaussianPolicy, value: ValueFunction, cfg: GAILConfig, train: TrainConfig
+        self,
+        policy: GaussianPolicy,
+        value: ValueFunction,
+        cfg: GAILConfig,
+        data: dict[str, np.ndarray],
     ):
+        """`data`: the demonstrations (obs, actions and/or next_obs; mimic.learn.expert)."""
         self.cfg = cfg
         self.ppo = PPO(policy, value, cfg)
-        env = train.env
-        data = load_expert_data(cfg.expert, env.id, env.kwargs, env.action_scaling, train.seed)
         second = "actions" if cfg.name == "gail" else "next_obs"
         if second not in data:
             raise ValueError(f"{cfg.name} needs expert {second!r}, the expert data has none")

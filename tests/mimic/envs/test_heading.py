@@ -2,7 +2,6 @@
 schedule, and the task reward in the total."""
 
 import numpy as np
-import pytest
 
 from mimic.envs import HumanoidHeadingAMPEnv
 from mimic.envs.character_state import heading
@@ -31,10 +30,8 @@ def test_goal_changes_on_its_schedule():
     assert changes >= 3  # at least one change per 0.5 s
 
 
-def test_reward_mixes_style_and_task():
-    env = HumanoidHeadingAMPEnv(motion="run", kinematic=True, discriminator=lambda x: 1.0)
+def test_reward_is_the_task_reward():
+    env = HumanoidHeadingAMPEnv(motion="run", kinematic=True)
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(28, dtype=np.float32))
-    assert info["reward_style"] == 2.0
-    assert reward == pytest.approx(0.5 * 2.0 + 0.5 * info["reward_task"])
-    assert 0.0 <= info["reward_task"] <= 1.0
+    assert reward == info["reward_task"] and 0.0 <= reward <= 1.0  # style: the learner's

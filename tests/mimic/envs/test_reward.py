@@ -1,5 +1,6 @@
 """Reward terms: 1 when the simulated state is the reference state, falling off with the error
-the spec's scales give, 0 once fallen; the style and heading rewards."""
+the spec's scales give, 0 once fallen; the AMP env's task-only reward and expert data; the
+heading reward."""
 
 import math
 
@@ -7,14 +8,18 @@ import mujoco
 import numpy as np
 import pytest
 
-from mimic.envs import HumanoidAMPEnv, HumanoidImitateEnv
+from mimic.envs import (
+    HumanoidAMPEnv,
+    HumanoidHeadingAMPEnv,
+    HumanoidImitateEnv,
+    expert_amp_observations,
+)
 from mimic.envs.character_state import state_from_clip
 from mimic.envs.reward import (
     IMITATION_WEIGHTS,
     heading_task_reward,
     imitation_errors,
     imitation_reward,
-    style_reward,
 )
 
 
@@ -93,31 +98,23 @@ def test_fallen_character_gets_zero_reward():
     assert info["reward_pose"] > 0.0  # the terms are still reported
 
 
-def test_style_reward():
-    assert style_reward(1.0) == 2.0  # discriminator sure it is expert
-    assert style_reward(-1.0) == 0.0  # sure it is the agent
-    assert style_reward(0.0) == pytest.approx(1.5)
-    assert style_reward(5.0) == 0.0  # clipped at 0
-
-
-def test_amp_env_reward_comes_from_the_discriminator():
-    env = HumanoidAMPEnv(motion="walk", discriminator=ConstantLogit(0.0))
+def test_amp_env_reward_is_the_task_reward_and_expert_data_comes_from_its_clip():
+    env = HumanoidAMPEnv(motion="walk")
+    assert not hasattr(env, "discriminator")  # the discriminator is the learner's
     env.reset(seed=0)
     _, reward, _, _, info = env.step(np.zeros(28, dtype=np.float32))
-    assert info["reward_style"] == pytest.approx(1.5) and reward == pytest.approx(1.5)
-    no_disc = HumanoidAMPEnv(motion="walk")
-    no_disc.reset(seed=0)
-    _, reward, _, _, info = no_disc.step(np.zeros(28, dtype=np.float32))
-    assert reward == 0.0 and info["reward_style"] == 0.0
-
-
-class ConstantLogit:
-    def __init__(self, d: float):
-        self.d = d
-
-    def __call__(self, amp_obs: np.ndarray) -> float:
-        assert amp_obs.shape == (226,)
-        return self.d
+    assert reward == 0.0 and info["reward_task"] == 0.0 and "reward_style" not in info
+    assert info["amp_obs"].shape == (226,)
+    expert = HumanoidAMPEnv.expert_transitions("walk", control_hz=30.0)
+    x = expert.sample(5, np.random.default_rng(0))
+    assert x.shape == (5, expert.size) == (5, 226) and x.dtype == np.float32
+    assert expert.control_dt == pytest.approx(1 / 30) and not expert.local_root
+    # the clip's transitions, as mimic.envs draws them (their match with the env's amp_obs
+    # along a kinematic replay: test_amp_features.py)
+    want = expert_amp_observations(env.motion, 5, np.random.default_rng(0), 1 / 30, False)
+    np.testing.assert_array_equal(x, want.astype(np.float32))
+    heading = HumanoidHeadingAMPEnv.expert_transitions("run", control_hz=30.0)
+    assert heading.local_root and heading.motion.name == "run"
 
 
 def test_heading_task_reward():

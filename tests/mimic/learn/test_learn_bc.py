@@ -2,10 +2,14 @@ import numpy as np
 import pytest
 import torch
 
+from mimic.errors import ConfigError
+from mimic.jobs.context import EXIT_BAD_CONFIG
 from mimic.jobs.rundir import RunDir
+from mimic.jobs.runner import run_job
 from mimic.learn.bc import BehaviourCloning
 from mimic.learn.config import ExpertConfig, TrainConfig
 from mimic.learn.expert import load_expert_data
+from mimic.learn.learners import demonstrations
 from mimic.learn.networks import GaussianPolicy
 from mimic.learn.train import train
 
@@ -32,7 +36,7 @@ def test_bc_recovers_a_linear_gaussian_expert(tmp_path):
     )
     torch.manual_seed(0)
     policy = GaussianPolicy(3, 2, [32], "tanh", init_std=1.0, learn_std=True)
-    bc = BehaviourCloning(policy, cfg.algo, cfg)
+    bc = BehaviourCloning(policy, cfg.algo, demonstrations(cfg))
     g = torch.Generator().manual_seed(0)
     for _ in range(60):
         stats = bc.update(None, g)
@@ -64,3 +68,19 @@ def test_expert_from_a_checkpoint_and_bad_datasets(tmp_path, config_doc):
     bad = ExpertConfig(source="dataset", path=str(tmp_path / "short.npz"))
     with pytest.raises(ValueError, match="'actions' has 2 rows, 'obs' has 3"):
         load_expert_data(bad, "InvertedPendulum-v5", {}, "box", seed=0)
+
+
+def test_demonstrations_that_do_not_fit_the_env_are_a_config_error(tmp_path):
+    np.savez(tmp_path / "wide.npz", obs=np.zeros((8, 7), np.float32), actions=np.zeros((8, 1)))
+    doc = {
+        "env": {"id": "InvertedPendulum-v5"},
+        "algo": {"name": "bc", "expert": {"source": "dataset", "path": str(tmp_path / "wide.npz")}},
+        "iterations": 1,
+    }
+    run = RunDir(tmp_path / "run")
+    run.write_job("train", TrainConfig.model_validate(doc).model_dump(mode="json"))
+    assert run_job(run.path) == EXIT_BAD_CONFIG  # the run loads the data, sees 7 features, not 4
+    assert run.read_result() is None
+    with pytest.raises(ConfigError, match="expert observations have 7 features, the env 4") as e:
+        train(TrainConfig.model_validate(doc), RunDir(tmp_path / "direct"))
+    assert e.value.field == "algo.expert"

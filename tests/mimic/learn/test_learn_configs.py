@@ -38,7 +38,6 @@ def test_smoke_config_runs(config_doc, tmp_path, algo):
 
 @pytest.mark.parametrize("algo", ["deepmimic", "amp"])
 def test_humanoid_smoke_config_runs(config_doc, tmp_path, algo):
-    pytest.importorskip("mimic.envs")
     result = train(TrainConfig.model_validate(config_doc(f"smoke_{algo}.yaml")), RunDir(tmp_path))
     assert result["iterations"] == 2
     assert {"dtw_cost", "pose_error", "length"} <= set(result["eval"])

@@ -64,7 +64,6 @@ def test_stopped_and_resumed_equals_uninterrupted(tmp_path, env_id, workers, alg
 
 @pytest.mark.parametrize("name", ["smoke_deepmimic.yaml", "smoke_amp.yaml"])
 def test_resume_of_a_humanoid_run(tmp_path, config_doc, name):
-    pytest.importorskip("mimic.envs")
     doc = config_doc(name)  # AMP: replay buffers and the expert sampler's RNG resume too
     doc.update(iterations=3, checkpoint_every=5, eval_episodes=0)
     cfg = TrainConfig.model_validate(doc)
