@@ -20,7 +20,7 @@ from typing import Any
 from sqlalchemy import select
 from sqlalchemy.orm import Session
 
-from backend.models import Checkpoint, MotionUpload
+from backend.models import Checkpoint, Job, MotionUpload
 from mimic.atomic import write_atomic
 
 REFERENCE = re.compile(r"^(upload|checkpoint|job):(.+)$")
@@ -120,3 +120,62 @@ def materialize(s: Session, config: Any) -> None:
             ckpt = s.get(Checkpoint, m.group(2))
             if ckpt is not None:
                 _write(path, ckpt.data)
+
+
+# -- inputs of the offline stages (issue 10; mimic/offline/config.py STAGE_INPUTS) ----------
+
+
+def _band(value: Any) -> tuple[float, float] | None:
+    ok = isinstance(value, list | tuple) and len(value) == 2
+    if ok and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+        return float(value[0]), float(value[1])
+    return None  # absent or malformed: the config model reports a malformed one
+
+
+def resolve_stage_inputs(s: Session, home: Path, kind: str, config: Any) -> Any:
+    """An offline stage's `job:ID` inputs: the job must exist and be of the kind the field
+    needs; a dataset's `behaviour: job:ID` becomes the train job's checkpoint files inside
+    `iterations` (none there is refused: an empty band); other inputs need a succeeded job
+    (its output is written last). Other kinds and fields pass through to `resolve`."""
+    from mimic.offline.config import STAGE_INPUTS
+
+    inputs = STAGE_INPUTS.get(kind)
+    if not inputs or not isinstance(config, dict):
+        return config
+    out = dict(config)
+    for field, needed in inputs.items():
+        value = config.get(field)
+        m = re.fullmatch(r"job:(\d+)", value) if isinstance(value, str) else None
+        if m is None:
+            continue
+        job = s.get(Job, int(m.group(1)))
+        if job is None:
+            raise UnknownReference([field], f"no job {m.group(1)}")
+        if job.kind != needed:
+            raise UnknownReference(
+                [field], f"job {job.id} is a {job.kind!r} job; {field} needs a {needed!r} job"
+            )
+        if field != "behaviour":
+            if job.state != "succeeded":
+                raise UnknownReference(
+                    [field], f"job {job.id} is {job.state}; its output exists once it succeeded"
+                )
+            continue
+        band = _band(config.get("iterations"))
+        rows = s.scalars(
+            select(Checkpoint).where(Checkpoint.job_id == job.id).order_by(Checkpoint.step)
+        ).all()
+        chosen = [c for c in rows if band is None or band[0] <= c.step <= band[1]]
+        if not chosen:
+            steps = ", ".join(str(c.step) for c in rows) or "none"
+            where = ["iterations"] if band and rows else [field]
+            raise UnknownReference(
+                where, f"no checkpoint of job {job.id} in the band {band}; its steps: {steps}"
+            )
+        paths = []
+        for c in chosen:
+            path = home / "artifacts" / "checkpoints" / f"{c.id}.pt"
+            _write(path, c.data)
+            paths.append(str(path))
+        out[field] = paths
+    return out

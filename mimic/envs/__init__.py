@@ -4,6 +4,7 @@ registers them; make one with `gymnasium.make(ID, motion=NAME_OR_PATH, **options
 - mimic/HumanoidImitate-v0      DeepMimic tracking reward (HumanoidImitateEnv)
 - mimic/HumanoidAMP-v0          AMP style reward from a discriminator (HumanoidAMPEnv)
 - mimic/HumanoidHeadingAMP-v0   AMP + target heading and speed (HumanoidHeadingAMPEnv)
+- mimic/SimEnv-v0               a learned dynamics ensemble in place of MuJoCo (mimic.offline)
 
 See README.md in this folder for the observation, action, physics, resets and info keys.
 """
@@ -28,6 +29,7 @@ _ENTRY_POINTS = {
     IMITATE_ID: "mimic.envs.imitate:HumanoidImitateEnv",
     AMP_ID: "mimic.envs.amp:HumanoidAMPEnv",
     HEADING_AMP_ID: "mimic.envs.heading:HumanoidHeadingAMPEnv",
+    "mimic/SimEnv-v0": "mimic.offline.sim_env:SimEnv",  # a learned model (issue 10)
 }
 for _id, _entry in _ENTRY_POINTS.items():
     if _id not in registry:

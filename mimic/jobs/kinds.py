@@ -13,6 +13,7 @@ from pydantic import BaseModel, ValidationError
 from mimic.jobs.render import RenderConfig
 from mimic.jobs.synthetic import SyntheticConfig
 from mimic.learn.config import EvaluateConfig, TrainConfig
+from mimic.offline.config import BCStageConfig, DatasetConfig, DynamicsConfig, MiloConfig
 
 
 @dataclass(frozen=True)
@@ -51,6 +52,31 @@ _KINDS = [
         "Evaluate a trained policy deterministically (return, length, DTW cost, pose error)",
         EvaluateConfig,
         "mimic.jobs.learning:run_evaluate",
+    ),
+    # offline imitation (mimic/offline): each stage names the previous one's output by job:ID
+    JobKind(
+        "dataset",
+        "Behaviour dataset from training checkpoints (per-checkpoint DTW statistics, Minari)",
+        DatasetConfig,
+        "mimic.offline.stages:run_dataset",
+    ),
+    JobKind(
+        "dynamics",
+        "Fit a dynamics ensemble (DenseNet MLPs predicting the state change) on a dataset",
+        DynamicsConfig,
+        "mimic.offline.stages:run_dynamics",
+    ),
+    JobKind(
+        "milo",
+        "MILO: NPG/TRPO inside the learned model against an (s, s') discriminator + bonus",
+        MiloConfig,
+        "mimic.offline.stages:run_milo_job",
+    ),
+    JobKind(
+        "bc",
+        "Behaviour cloning on a behaviour dataset, evaluated in the real env",
+        BCStageConfig,
+        "mimic.offline.stages:run_bc_job",
     ),
 ]
 

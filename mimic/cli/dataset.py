@@ -1,0 +1,67 @@
+"""`mimic dataset build|stats|export`: behaviour datasets (mimic/offline/dataset.py)."""
+
+import argparse
+import json
+
+from mimic.cli.stage import add_stage_command
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    group = sub.add_parser("dataset", help="behaviour datasets from training checkpoints")
+    cmds = group.add_subparsers(dest="command", required=True)
+    add_stage_command(cmds, "build", "dataset", "measure checkpoints and collect a dataset")
+    stats = cmds.add_parser("stats", help="DTW cost and length statistics of a dataset")
+    stats.add_argument("dataset", help="dataset file (.pt), a dataset run dir or a Minari dir")
+    stats.add_argument("--bins", type=int, default=20)
+    stats.add_argument("--json", action="store_true")
+    stats.set_defaults(func=_stats)
+    export = cmds.add_parser("export", help="write a dataset in the Minari format")
+    export.add_argument("dataset", help="dataset file (.pt) or a dataset run dir")
+    export.add_argument("--minari", required=True, metavar="DIR", help="new Minari directory")
+    export.add_argument("--id", default="mimiclab/behaviour-v0", help="Minari dataset id")
+    export.set_defaults(func=_export)
+
+
+def _load(source: str):
+    from pathlib import Path
+
+    from mimic.cli import CommandError
+    from mimic.jobs.rundir import RunDir
+    from mimic.offline.dataset import OfflineDataset
+
+    path = Path(source)
+    if path.is_dir() and (path / "job.yaml").exists():
+        latest = RunDir(path).latest_checkpoint()
+        if latest is None:
+            raise CommandError(f"{source}: the run has no dataset yet (checkpoints/latest)")
+        path = latest
+    try:
+        return OfflineDataset.load(path)
+    except (OSError, ValueError) as e:
+        raise CommandError(str(e)) from None
+
+
+def _stats(args: argparse.Namespace) -> int:
+    from mimic.offline.dataset import episode_statistics
+
+    stats = episode_statistics(_load(args.dataset).episodes, args.bins)
+    if args.json:
+        print(json.dumps(stats, indent=2))
+        return 0
+    c, n = stats["dtw_cost"], stats["length"]
+    print(f"{stats['episodes']} episodes, {stats['transitions']} transitions")
+    print(f"  DTW cost  {c['mean']:10.2f} ± {c['std']:.2f}")
+    print(f"  length    {n['mean']:10.2f} ± {n['std']:.2f}")
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from mimic.cli import CommandError
+    from mimic.offline.minari_io import write_minari
+
+    try:
+        path = write_minari(_load(args.dataset), args.minari, args.id)
+    except ValueError as e:
+        raise CommandError(str(e)) from None
+    print(f"wrote {path}")
+    return 0

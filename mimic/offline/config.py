@@ -1,0 +1,145 @@
+"""Configurations of the offline stages (jobs `dataset`, `dynamics`, `milo`, `bc`).
+
+Torch- and MuJoCo-free, so the API validates submissions with them. A stage names an
+earlier stage's output by path (CLI) or by `job:ID` (service; the API resolves it to the
+job's stored file). Defaults follow the thesis (chapter 4, §6.4-§6.5, Table 6.2) where it
+gives a number; deviations are noted on their fields.
+"""
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from mimic.learn.config import PolicyConfig, TRPOConfig
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+# Which earlier job kind each input field must name (checked at submit by the API).
+STAGE_INPUTS: dict[str, dict[str, str]] = {
+    "dataset": {"behaviour": "train"},
+    "dynamics": {"dataset": "dataset"},
+    "milo": {"dataset": "dataset", "dynamics": "dynamics"},
+    "bc": {"dataset": "dataset"},
+}
+
+
+class DatasetConfig(_Strict):
+    """Behaviour dataset (thesis §6.4.1): per-checkpoint statistics (Fig. 6.3), then (s, a, s')
+    transitions from the checkpoints inside the bands, to a target size (Table 6.1, Fig. 6.4)."""
+
+    behaviour: str | list[str] = Field(
+        description="the behaviour policies: a train run directory (all its checkpoints), a list "
+        "of checkpoint files, or job:ID of a train job (the API turns it into that list)"
+    )
+    iterations: tuple[int, int] | None = Field(
+        None, description="keep checkpoints whose training iteration is in [first, last]"
+    )
+    cost_band: tuple[float, float] | None = Field(
+        None, description="keep checkpoints whose mean DTW cost is in [low, high] (D2, D3 bands)"
+    )
+    transitions: int = Field(1_000_000, ge=1, description="target size (thesis: 1 M)")
+    eval_episodes: int = Field(8, ge=1, description="K episodes per checkpoint for its statistics")
+    horizon: float | None = Field(
+        None, gt=0, description="episode horizon in s (thesis: 10 s); None keeps the run's"
+    )
+    stochastic: bool = Field(True, description="behaviour policies sample their actions")
+    histogram_bins: int = Field(20, ge=2, le=200)
+    seed: int = Field(0, ge=0)
+
+    @model_validator(mode="after")
+    def _bands_ordered(self):
+        for name in ("iterations", "cost_band"):
+            band = getattr(self, name)
+            if band is not None and band[0] > band[1]:
+                raise ValueError(f"{name}: first value {band[0]} exceeds the second {band[1]}")
+        if isinstance(self.behaviour, list) and not self.behaviour:
+            raise ValueError("behaviour: an empty list of checkpoints")
+        return self
+
+
+class DynamicsConfig(_Strict):
+    """Dynamics ensemble (thesis §6.4.2, Table 6.2 defaults)."""
+
+    dataset: str = Field(description="dataset file (.pt), Minari directory, or job:ID")
+    ensemble_size: int = Field(4, ge=2, le=16, description="N models (>= 2 for the bonus)")
+    hidden: list[int] = Field([512, 512, 512, 512], min_length=1, max_length=8)
+    lr: float = Field(1e-4, gt=0, description="Adam")
+    adam_eps: float = Field(1e-4, gt=0)
+    batch_size: int = Field(128, ge=1)
+    epochs: int = Field(500, ge=1, description="passes over the training split (thesis: 500)")
+    validation_fraction: float = Field(0.1, gt=0, lt=1, description="held-out episodes")
+    replay_trajectories: int = Field(16, ge=1, description="trajectories for the replay error")
+    replay_steps: int = Field(150, ge=1, description="at most this many steps replayed")
+    checkpoint_every: int = Field(25, ge=1, description="epochs between checkpoints")
+    seed: int = Field(0, ge=0)
+    torch_threads: int = Field(1, ge=1)
+
+
+class ExpertSetConfig(_Strict):
+    """Observation-only expert set from the clip (thesis §6.4.3)."""
+
+    trajectories: int = Field(200, ge=1, description="kinematic playbacks (thesis: 200)")
+    horizon: float | None = Field(None, gt=0, description="seconds; None: the dataset's horizon")
+
+
+class DiscriminatorConfig(_Strict):
+    kind: Literal["rff", "neural"] = Field(
+        "rff",
+        description="rff: closed-form MMD witness on random Fourier features (eq. 4.4-4.6); "
+        "neural: a logistic MLP classifier (the fix §6.5 proposes)",
+    )
+    features: int = Field(2048, ge=8, description="RFF: number of random features")
+    bandwidth: float | None = Field(
+        None, gt=0, description="RFF: RBF bandwidth σ; None: median pairwise expert distance"
+    )
+    hidden: list[int] = Field([256, 256], min_length=1, description="neural: hidden sizes")
+    lr: float = Field(3e-4, gt=0, description="neural: Adam")
+    steps_per_iter: int = Field(20, ge=1, description="neural: updates per MILO iteration")
+    batch_size: int = Field(512, ge=1)
+    grad_penalty: float = Field(1.0, ge=0, description="neural: ½·mean‖∇D(x_expert)‖² weight")
+
+
+class MiloConfig(_Strict):
+    """MILO from observations (thesis Algorithm 4.1 with the (s, s') discriminator of eq. 6.1)."""
+
+    dataset: str = Field(description="behaviour dataset (.pt / Minari dir / job:ID)")
+    dynamics: str = Field(description="dynamics ensemble (.pt / job:ID)")
+    expert: ExpertSetConfig = Field(default_factory=ExpertSetConfig)
+    discriminator: DiscriminatorConfig = Field(default_factory=DiscriminatorConfig)
+    penalty: float = Field(0.1, ge=0, le=1, description="λ of c = (1 − λ)·f + λ·b (eq. 4.5)")
+    algo: TRPOConfig = Field(default_factory=lambda: TRPOConfig(name="npg", gamma=0.995))
+    policy: PolicyConfig = Field(
+        default_factory=lambda: PolicyConfig(
+            hidden=[256, 256], value_hidden=[256, 256], init_std=0.1, learn_std=True
+        )
+    )
+    samples_per_iter: int = Field(4096, ge=1, description="model samples per iteration")
+    num_envs: int = Field(8, ge=1)
+    iterations: int = Field(100, ge=1)
+    bc_warmstart_epochs: int = Field(0, ge=0, description="BC epochs on the offline data first")
+    bc_batch_size: int = Field(256, ge=1)
+    bc_lr: float = Field(1e-3, gt=0)
+    eval_every: int = Field(10, ge=1, description="iterations between real-env evaluations")
+    eval_episodes: int = Field(4, ge=1)
+    checkpoint_every: int = Field(10, ge=1)
+    seed: int = Field(0, ge=0)
+    torch_threads: int = Field(1, ge=1)
+
+
+class BCStageConfig(_Strict):
+    """Behaviour cloning on a behaviour dataset (thesis §6.4.1, Fig. 6.5)."""
+
+    dataset: str = Field(description="behaviour dataset (.pt / Minari dir / job:ID)")
+    policy: PolicyConfig = Field(
+        default_factory=lambda: PolicyConfig(hidden=[256, 256], value_hidden=[8], learn_std=True)
+    )
+    epochs: int = Field(50, ge=1)
+    batch_size: int = Field(256, ge=1)
+    lr: float = Field(1e-3, gt=0, description="Adam")
+    eval_every: int = Field(10, ge=1, description="epochs between real-env evaluations")
+    eval_episodes: int = Field(4, ge=1)
+    seed: int = Field(0, ge=0)
+    torch_threads: int = Field(1, ge=1)

@@ -1,0 +1,266 @@
+"""Behaviour datasets (thesis §6.4.1): (s, a, s') transitions of training checkpoints.
+
+Every checkpoint is first measured on its own (K episodes: mean/std DTW cost and length,
+Fig. 6.3); checkpoints inside the iteration band and the DTW-cost band are kept, and their
+episodes (the measuring ones included) are collected round-robin until the dataset holds the
+target number of transitions. Whole episodes only, so each keeps its DTW cost and length for
+the statistics table (Table 6.1) and histograms (Fig. 6.4). Actions are stored as the env got
+them; the DTW cost is the env's (mimic.eval), which adds one per step missing to the horizon.
+"""
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from mimic.jobs.rundir import RunDir
+from mimic.learn.checkpoint import load_checkpoint, save_checkpoint
+from mimic.learn.env_factory import ActionScaling, make_env
+from mimic.offline.config import DatasetConfig
+
+KIND = "dataset"
+
+
+@dataclass
+class Episode:
+    obs: np.ndarray  # (T + 1, S): the reset's observation, then one per step
+    actions: np.ndarray  # (T, A) in env units
+    terminated: bool
+    fallen: np.ndarray  # (T,) the simulator's fall flag of each step
+    dtw_cost: float
+    source: int  # index into OfflineDataset.sources
+
+    @property
+    def length(self) -> int:
+        return len(self.actions)
+
+
+@dataclass
+class OfflineDataset:
+    """Episodes of behaviour policies and the env they ran in."""
+
+    env: dict[str, Any]  # {"id", "kwargs", "action_scaling"} of the behaviour runs
+    episodes: list[Episode]
+    sources: list[dict[str, Any]] = field(default_factory=list)  # per checkpoint: path, stats
+
+    @property
+    def num_transitions(self) -> int:
+        return sum(e.length for e in self.episodes)
+
+    def transitions(self, episodes: list[int] | None = None) -> dict[str, np.ndarray]:
+        """Flat (s, a, s') arrays over the chosen episodes (all by default)."""
+        chosen = [
+            self.episodes[i]
+            for i in (episodes if episodes is not None else range(len(self.episodes)))
+        ]
+        cat = np.concatenate
+        return {
+            "obs": cat([e.obs[:-1] for e in chosen]).astype(np.float32),
+            "actions": cat([e.actions for e in chosen]).astype(np.float32),
+            "next_obs": cat([e.obs[1:] for e in chosen]).astype(np.float32),
+            "fallen": cat([e.fallen for e in chosen]).astype(bool),
+            "terminated": cat(
+                [np.r_[np.zeros(e.length - 1, bool), e.terminated] for e in chosen]
+            ).astype(bool),
+        }
+
+    # -- files ---------------------------------------------------------------------------
+    def save(self, path: Path, extra: dict[str, Any] | None = None) -> None:
+        lengths = np.array([e.length for e in self.episodes], dtype=np.int64)
+        payload = {
+            "kind": KIND,
+            "env": json.dumps(self.env),
+            "sources": json.dumps(self.sources),
+            "obs": np.concatenate([e.obs for e in self.episodes]).astype(np.float32),
+            "actions": np.concatenate([e.actions for e in self.episodes]).astype(np.float32),
+            "fallen": np.concatenate([e.fallen for e in self.episodes]).astype(bool),
+            "lengths": lengths,
+            "terminated": np.array([e.terminated for e in self.episodes], dtype=bool),
+            "dtw_cost": np.array([e.dtw_cost for e in self.episodes], dtype=np.float64),
+            "source": np.array([e.source for e in self.episodes], dtype=np.int64),
+            **(extra or {}),
+        }
+        save_checkpoint(path, payload)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "OfflineDataset":
+        path = Path(path)
+        if path.is_dir():  # a Minari dataset directory
+            from mimic.offline.minari_io import read_minari
+
+            return read_minari(path)
+        state = load_checkpoint(path)
+        if state.get("kind") != KIND:
+            raise ValueError(f"{path}: a {state.get('kind')!r} file, not a behaviour dataset")
+        lengths = state["lengths"]
+        obs_ends = np.cumsum(lengths + 1)
+        act_ends = np.cumsum(lengths)
+        episodes = []
+        for i, n in enumerate(lengths):
+            o0, a0 = obs_ends[i] - n - 1, act_ends[i] - n
+            episodes.append(
+                Episode(
+                    obs=state["obs"][o0 : obs_ends[i]],
+                    actions=state["actions"][a0 : act_ends[i]],
+                    terminated=bool(state["terminated"][i]),
+                    fallen=state["fallen"][a0 : act_ends[i]],
+                    dtw_cost=float(state["dtw_cost"][i]),
+                    source=int(state["source"][i]),
+                )
+            )
+        return cls(json.loads(state["env"]), episodes, json.loads(state["sources"]))
+
+
+# -- behaviour policies ------------------------------------------------------------------
+
+
+def behaviour_checkpoints(source: str | list[str]) -> list[Path]:
+    """Checkpoint files of a train run directory, or the given list (in step order)."""
+    if isinstance(source, list):
+        paths = [Path(p) for p in source]
+    else:
+        path = Path(source)
+        if path.is_file():
+            paths = [path]
+        elif path.is_dir():
+            paths = sorted(RunDir(path).checkpoints.glob("ckpt_*.pt"))
+            if not paths:
+                raise ValueError(f"behaviour: {path} holds no checkpoints/ckpt_*.pt")
+        else:
+            raise ValueError(f"behaviour: {path} is neither a run directory nor a checkpoint")
+    missing = [str(p) for p in paths if not p.is_file()]
+    if missing:
+        raise ValueError(f"behaviour: no such checkpoint file(s): {', '.join(missing)}")
+    return paths
+
+
+@torch.no_grad()
+def run_episode(policy, env, scaling: ActionScaling, rng, stochastic: bool, seed: int) -> Episode:
+    obs, _ = env.reset(seed=seed)
+    std = policy.log_std.exp().numpy().astype(np.float64)
+    obs_l, act_l, fall_l = [np.asarray(obs, np.float32)], [], []
+    info: dict[str, Any] = {}
+    terminated = done = False
+    while not done:
+        mean = policy.mean_action(torch.as_tensor(obs_l[-1])[None])[0].numpy().astype(np.float64)
+        a = mean + std * rng.standard_normal(len(std)) if stochastic else mean
+        a_env = scaling.to_env(a)
+        obs, _, terminated, truncated, info = env.step(a_env)
+        obs_l.append(np.asarray(obs, np.float32))
+        act_l.append(a_env.astype(np.float32))
+        fall_l.append(bool(info.get("fallen", False)))
+        done = terminated or truncated
+    return Episode(
+        obs=np.stack(obs_l),
+        actions=np.stack(act_l),
+        terminated=bool(terminated),
+        fallen=np.array(fall_l, dtype=bool),
+        dtw_cost=float(info.get("dtw_cost", np.nan)),
+        source=-1,
+    )
+
+
+def _stats(values) -> dict[str, float]:
+    v = np.asarray(values, dtype=np.float64)
+    return {"mean": float(v.mean()), "std": float(v.std())}
+
+
+def episode_statistics(episodes: list[Episode], bins: int = 20) -> dict[str, Any]:
+    """Table 6.1 (mean/std of DTW cost and length) and the Fig. 6.4 histograms."""
+    cost = np.array([e.dtw_cost for e in episodes])
+    length = np.array([e.length for e in episodes], dtype=np.float64)
+    out: dict[str, Any] = {
+        "episodes": len(episodes),
+        "transitions": int(length.sum()),
+        "dtw_cost": _stats(cost),
+        "length": _stats(length),
+    }
+    for name, v in (("dtw_cost", cost), ("length", length)):
+        counts, edges = np.histogram(v, bins=bins)
+        out[f"{name}_histogram"] = {"counts": counts.tolist(), "edges": edges.tolist()}
+    return out
+
+
+def build_dataset(
+    cfg: DatasetConfig,
+    progress: Callable[[float, float, str], None] = lambda *_: None,
+    should_stop: Callable[[], bool] = lambda: False,
+    log: Callable[[int, dict[str, float]], None] = lambda *_: None,
+) -> tuple[OfflineDataset, list[dict[str, Any]]]:
+    """The dataset, and one record per checkpoint (kept or not) with its statistics."""
+    from mimic.jobs.context import JobStopped
+    from mimic.learn.policy import load_policy
+
+    paths = behaviour_checkpoints(cfg.behaviour)
+    rng = np.random.default_rng(cfg.seed)
+    env = scaling = None
+    env_spec: dict[str, Any] | None = None
+    records: list[dict[str, Any]] = []
+    kept: list[tuple[int, Any, list[Episode]]] = []
+    seed = cfg.seed * 1_000_003
+    try:
+        for n, path in enumerate(paths):
+            iteration = int(load_checkpoint(path).get("iteration", -1))
+            if cfg.iterations and not cfg.iterations[0] <= iteration <= cfg.iterations[1]:
+                continue
+            train_cfg, policy, _ = load_policy(path)
+            spec = train_cfg.env.model_dump(mode="json")  # {"id", "kwargs", "action_scaling"}
+            kwargs = spec["kwargs"]
+            if cfg.horizon is not None:
+                kwargs["horizon"] = cfg.horizon
+            if env_spec is None:
+                env_spec = spec
+                env = make_env(spec["id"], kwargs)
+                scaling = ActionScaling.for_space(env.action_space, spec["action_scaling"])
+            elif spec != env_spec:
+                raise ValueError(
+                    f"behaviour: {path} ran {spec}, the first checkpoint {env_spec}; one "
+                    "dataset holds one env"
+                )
+            episodes = []
+            for _ in range(cfg.eval_episodes):
+                episodes.append(run_episode(policy, env, scaling, rng, cfg.stochastic, seed))
+                seed += 1
+            stats = episode_statistics(episodes, cfg.histogram_bins)
+            cost = stats["dtw_cost"]["mean"]
+            inside = cfg.cost_band is None or cfg.cost_band[0] <= cost <= cfg.cost_band[1]
+            record = {"checkpoint": str(path), "iteration": iteration, "kept": inside,
+                      "dtw_cost": stats["dtw_cost"], "length": stats["length"]}  # fmt: skip
+            records.append(record)
+            log(len(records) - 1, {"checkpoint_iteration": iteration,
+                                   "checkpoint_dtw_cost": cost,
+                                   "checkpoint_length": stats["length"]["mean"]})  # fmt: skip
+            if inside:
+                kept.append((len(records) - 1, policy, episodes))
+            progress(n + 1, len(paths), "checkpoints measured")
+            if should_stop():
+                raise JobStopped("stopped while measuring checkpoints")
+        if not kept:
+            band = f"cost_band {cfg.cost_band}" if cfg.cost_band else f"iterations {cfg.iterations}"
+            measured = ", ".join(f"{r['iteration']}: {r['dtw_cost']['mean']:.1f}" for r in records)
+            raise ValueError(
+                f"no checkpoint inside {band}; measured mean DTW costs {measured or 'none'}"
+            )
+        sources = [records[i] for i, _, _ in kept]
+        dataset = OfflineDataset(env_spec, [], sources)
+        for s, (_, _, episodes) in enumerate(kept):
+            for e in episodes:
+                e.source = s
+                dataset.episodes.append(e)
+        turn = 0
+        while dataset.num_transitions < cfg.transitions:
+            s = turn % len(kept)
+            e = run_episode(kept[s][1], env, scaling, rng, cfg.stochastic, seed)
+            e.source, seed, turn = s, seed + 1, turn + 1
+            dataset.episodes.append(e)
+            progress(min(dataset.num_transitions, cfg.transitions), cfg.transitions, "transitions")
+            if should_stop():
+                raise JobStopped("stopped while collecting transitions")
+    finally:
+        if env is not None:
+            env.close()
+    return dataset, records
