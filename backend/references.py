@@ -3,6 +3,7 @@
     "upload:NAME"     an uploaded motion clip
     "checkpoint:ID"   a stored checkpoint (its opaque id)
     "job:ID"          the newest checkpoint of job ID
+    "policy:NAME"     a shipped policy: policies/NAME.pt of the repository (GET /api/policies)
 
 At submit the API writes the artifact to $MIMICLAB_HOME/artifacts/<kind>/<id><suffix> and puts
 that path in the config, so the engine's validators see a real file. A worker on another host
@@ -10,9 +11,11 @@ that path in the config, so the engine's validators see a real file. A worker on
 
 Unless the settings allow it (embedded mode, single-user), a submitted config may not name
 files of the server itself: the engine's CLI accepts paths, but over a shared API they would let
-any token holder read files of the server through the job runner.
+any token holder read files of the server through the job runner. That includes a bare name
+("secret.txt"): the engine would open it relative to the worker's working directory.
 """
 
+import os
 import re
 from pathlib import Path
 from typing import Any
@@ -23,8 +26,19 @@ from sqlalchemy.orm import Session
 from backend.models import Checkpoint, Job, MotionUpload
 from mimic.atomic import write_atomic
 
-REFERENCE = re.compile(r"^(upload|checkpoint|job):(.+)$")
+REFERENCE = re.compile(r"^(upload|checkpoint|job|policy):(.+)$")
 ARTIFACT = re.compile(r"/artifacts/(motions|checkpoints)/([0-9a-f]{32})\.(txt|pt)$")
+POLICIES_DIR = Path(os.environ.get("MIMICLAB_POLICIES", Path(__file__).parents[1] / "policies"))
+POLICY_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
+# file names a run would open: refused as server paths even where no such file is here
+FILE_SUFFIXES = (".txt", ".json", ".pt", ".npz", ".yaml", ".yml")
+
+
+def shipped_policies() -> dict[str, Path]:
+    """Name -> policies/NAME.pt, for every shipped policy file."""
+    if not POLICIES_DIR.is_dir():
+        return {}
+    return {p.stem: p for p in sorted(POLICIES_DIR.glob("*.pt")) if POLICY_NAME.fullmatch(p.stem)}
 
 
 class UnknownReference(ValueError):
@@ -41,6 +55,12 @@ def _write(path: Path, data: bytes) -> None:
 
 
 def _resolve_one(s: Session, home: Path, loc: list, kind: str, key: str) -> str:
+    if kind == "policy":
+        shipped = shipped_policies()
+        if key not in shipped:
+            names = ", ".join(shipped) or "none"
+            raise UnknownReference(loc, f"no shipped policy {key!r}; shipped: {names}")
+        return str(shipped[key].resolve())
     if kind == "upload":
         upload = s.scalar(select(MotionUpload).where(MotionUpload.name == key))
         if upload is None:
@@ -82,22 +102,30 @@ def resolve(
     if isinstance(config, str) and not allow_paths and _is_server_path(config, home):
         raise UnknownReference(
             loc,
-            f"{config!r} is a server file path; name a shipped motion, upload:NAME, "
-            "checkpoint:ID or job:ID instead",
+            f"{config[:200]!r} is a server file path; name a shipped motion, upload:NAME, "
+            "checkpoint:ID, job:ID or policy:NAME instead",
         )
     return config
 
 
 def _is_server_path(value: str, home: Path) -> bool:
-    """Absolute, home-relative or parent-escaping paths, and any existing file or folder
-    named with a separator ("mimic/HumanoidImitate-v0", an env id, is none of these). The
-    artifact files a resolved config names (a clone's or retry's source) are allowed."""
-    artifacts = (home / "artifacts").resolve()
-    if ARTIFACT.search(value) and Path(value).resolve().parent.parent == artifacts:
-        return False
-    if value.startswith(("/", "~", "\\")) or ".." in value.replace("\\", "/").split("/"):
+    """Absolute, home-relative or parent-escaping paths, names of existing files or folders
+    (relative ones too: a worker opens those in its working directory), and file names with a
+    clip, checkpoint or data suffix even where nothing of that name is here. An env id
+    ("mimic/HumanoidImitate-v0") or a shipped clip name ("walk") is none of these. Allowed: the
+    artifact files and shipped policies a resolved config names (a clone's or retry's source).
+    A value the file system cannot even look up (too long) is refused as a path."""
+    try:
+        if ARTIFACT.search(value):
+            if Path(value).resolve().parent.parent == (home / "artifacts").resolve():
+                return False
+        if value.endswith(".pt") and Path(value).resolve().parent == POLICIES_DIR.resolve():
+            return False
+        if value.startswith(("/", "~", "\\")) or ".." in value.replace("\\", "/").split("/"):
+            return True
+        return value.lower().endswith(FILE_SUFFIXES) or (value != "" and Path(value).exists())
+    except (OSError, ValueError):  # ENAMETOOLONG, an embedded NUL byte
         return True
-    return ("/" in value or "\\" in value) and Path(value).exists()
 
 
 def materialize(s: Session, config: Any) -> None:

@@ -112,8 +112,10 @@ class HumanoidOptions(EnvOptions):
     def _motion_exists(cls, value: str) -> str:
         try:
             motion_path(value)
-        except FileNotFoundError as e:
+        except FileNotFoundError as e:  # pydantic reports ValueErrors as validation errors
             raise ValueError(str(e)) from None
+        except OSError as e:  # a name the file system cannot look up (ENAMETOOLONG)
+            raise ValueError(f"no motion file {value[:80]!r}...: {e.strerror}") from None
         return value
 
     @model_validator(mode="after")
