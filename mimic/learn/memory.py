@@ -14,18 +14,14 @@ only adds to it, so a config refused here cannot run within the limit.
 
 import math
 import os
-from typing import TYPE_CHECKING
 
-from mimic.learn.env_config import AMP_ENV_IDS, HEADING_AMP_ID, IMITATE_ID, HumanoidOptions
-
-if TYPE_CHECKING:
-    from mimic.learn.config import TrainConfig
+from mimic.learn.env_config import AMP_ID, HEADING_AMP_ID, IMITATE_ID, HumanoidOptions
 
 MAX_JOB_MEMORY_VAR = "MIMICLAB_MAX_JOB_MEMORY_MB"
 DEFAULT_MAX_JOB_MEMORY_MB = 8192
 AMP_FEATURES = 226
 # (observation, action) sizes of MimicLab's envs (mimic/envs/README.md); other envs count as 1
-ENV_DIMS = {IMITATE_ID: (227, 28), AMP_ENV_IDS[0]: (226, 28), HEADING_AMP_ID: (229, 28)}
+ENV_DIMS = {IMITATE_ID: (227, 28), AMP_ID: (226, 28), HEADING_AMP_ID: (229, 28)}
 BYTES_PER_PARAMETER = 16
 
 
@@ -39,8 +35,8 @@ def mlp_parameters(sizes: list[int]) -> int:
     return sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:], strict=False))
 
 
-def memory_estimate(cfg: "TrainConfig") -> dict[tuple[str, ...], int]:
-    """Bytes needed at least, keyed by the config field that sets them."""
+def memory_estimate(cfg) -> dict[tuple[str, ...], int]:
+    """Bytes a TrainConfig needs at least, keyed by the config field that sets them."""
     obs, act = ENV_DIMS.get(cfg.env.id, (1, 1))
     p, algo = cfg.policy, cfg.algo
     out: dict[tuple[str, ...], int] = {
