@@ -1,4 +1,4 @@
-# AMP with a heading/speed task (spec §10, §13; ct_agent_humanoid_amp_tasks, scene heading_amp)
+# AMP with a heading/speed task (docs/deepmimic-reference.md §9, §12; scene heading_amp)
 # on the run clip: r = 0.5·r_style + 0.5·r_task, γ = 0.99. The env returns the task reward
 # and the learner mixes in its own style reward (task_reward_lerp 0.5).
 # Deviations: Adam step sizes (original: momentum SGD, actor 4e-6, critic 2e-5, disc 1e-5);

@@ -1,4 +1,4 @@
-# AMP on the spinkick clip (spec §10; scene imitate_amp): style reward only.
+# AMP on the spinkick clip (docs/deepmimic-reference.md §9; scene imitate_amp): style reward only.
 # Deviations: Adam step sizes (original: momentum SGD, actor 2e-6, critic 5e-4, disc 1e-5);
 # value targets clipped to [0, 2]/(1-γ), the style reward's own range (the original clips at
 # [0, 1]/(1-γ), capping returns below what r_style ∈ [0, 2] can reach); two-hour wall limit.

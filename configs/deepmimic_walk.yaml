@@ -1,4 +1,4 @@
-# DeepMimic: PPO on the imitate env, walk clip (spec §11, ct_agent_humanoid_ppo).
+# DeepMimic: PPO on the imitate env, walk clip (docs/deepmimic-reference.md §10).
 # Deviations: Adam step sizes (original: momentum SGD 2e-6 / 5e-4 on 16 MPI workers); a
 # fixed 20 s horizon (the original anneals it from 0.5 s to 20 s over 32 M samples, a budget
 # far beyond a two-hour run); a wall-clock limit of two hours.

@@ -1,4 +1,4 @@
-# TRPO on InvertedPendulum-v5 (thesis §2.3): δ = 0.01, 10 CG iterations, backtracking 0.8.
+# TRPO on InvertedPendulum-v5 (docs/deepmimic-reference.md §13): δ 0.01, 10 CG steps, backtrack 0.8.
 env: {id: InvertedPendulum-v5}
 algo: {name: trpo, gamma: 0.99, lam: 0.97, max_kl: 0.01, critic_lr: 1.0e-3, critic_epochs: 5,
        minibatch_size: 128}

@@ -1,11 +1,11 @@
-"""The 28-D action of DeepMimic/AMP (spec §8.1) and its mapping to the PD targets of MuJoCo's
-position actuators.
+"""The 28-D action of DeepMimic/AMP and its mapping to the PD targets of MuJoCo's position
+actuators (docs/deepmimic-reference.md §7).
 
 Per actuated joint in joint-id order: spherical joints take an exponential map (3), revolute
-joints an angle (1). Physical bounds are the spec's: spherical components ±2π, revolute
+joints an angle (1). Physical bounds are DeepMimic's: spherical components ±2π, revolute
 μ ± 2·(high − low) around μ = (low + high)/2. The action space is the symmetric Box [−1, 1]
 over those bounds, physical = μ + a·half_range (half_range 2π, or 2·(high − low)); zero action
-= identity joint rotations, knees and elbows at mid-range. The spec's own normalised units
+= identity joint rotations, knees and elbows at mid-range. DeepMimic's own normalised units
 (physical = a_spec·σ + μ, σ = π or 2·(high − low)) are a_spec = a·`spec_units`, i.e. 2 for
 exp-map components and 1 for angles; its exploration std 0.05 is 0.05/`spec_units` here.
 
@@ -46,7 +46,7 @@ class ActionMap:
                 rev.append(k)
                 k += 1
         self.mean = np.array(offsets)  # μ
-        self.std = np.array(scales)  # σ of the spec's normalisation
+        self.std = np.array(scales)  # σ of DeepMimic's normalisation
         self.physical_low = np.array(low)
         self.physical_high = np.array(high)
         self.half_range = 0.5 * (self.physical_high - self.physical_low)

@@ -1,4 +1,5 @@
-"""AMP discriminator features (spec §9): 226 numbers per transition (s_t, s_{t−1}).
+"""AMP discriminator features: 226 numbers per transition (s_t, s_{t−1})
+(docs/deepmimic-reference.md §8).
 
 Per state, a pose block (71) and a velocity block (42), built in the heading frame H_t of the
 *current* state for both states of the transition:

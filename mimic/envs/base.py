@@ -9,7 +9,8 @@ per-step numbers of the character come from the compiled kernels of step_kernel.
 
 Reference: the clip at t0 + k/control_hz (reference.py), turned by the episode's origin
 heading and moved by a root offset: at reset by the lift that resolves ground penetration,
-and at every cycle wrap of a cyclic clip its x, z are re-synced to the simulated root (spec §6).
+and at every cycle wrap of a cyclic clip its x, z are re-synced to the simulated root
+(docs/deepmimic-reference.md §5).
 """
 
 import math

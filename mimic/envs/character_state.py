@@ -7,8 +7,8 @@ math). Every field may carry leading batch dimensions.
 
 Frames: MuJoCo's world is world_mj = C·world_clip (mimic.characters.character.C_MAT), so a
 vector maps back as v_clip = Cᵀ·v_mj and a body rotation as R_clip = Cᵀ·R_mj; joint-local
-quantities are the same in both. Heading (spec §2): d = R_root·x̂, heading = atan2(−d_z, d_x);
-H rotates about y by −heading, so H·d = x̂.
+quantities are the same in both. Heading (docs/deepmimic-reference.md §2): d = R_root·x̂,
+heading = atan2(−d_z, d_x); H rotates about y by −heading, so H·d = x̂.
 """
 
 import math

@@ -1,5 +1,5 @@
-"""`mimic/HumanoidHeadingAMP-v0`: AMP with a target heading and speed (spec §13,
-scene `heading_amp`).
+"""`mimic/HumanoidHeadingAMP-v0`: AMP with a target heading and speed (scene `heading_amp`,
+docs/deepmimic-reference.md §12).
 
 Goal (3), appended to the observation: [cos Δ, −sin Δ, v*], Δ = target heading − character
 heading. The target changes every U[0.2, 0.5] s: with probability 0.01 a sharp turn U[−π, π],

@@ -1,4 +1,5 @@
-"""`mimic/HumanoidImitate-v0`: DeepMimic motion tracking (spec §5-§7, scene `imitate`).
+"""`mimic/HumanoidImitate-v0`: DeepMimic motion tracking (scene `imitate`;
+docs/deepmimic-reference.md §4-§7).
 
 Observation 227 = phase + the 226 state features (world-frame root); reward = the 5-term
 imitation reward, 0 once a fall body touches the ground; an acyclic clip ends the episode

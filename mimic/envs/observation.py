@@ -1,4 +1,5 @@
-"""The policy observation of DeepMimic/AMP (spec §7.1), as a pure function of the state.
+"""The policy observation of DeepMimic/AMP as a pure function of the state
+(docs/deepmimic-reference.md §6).
 
 Layout: [phase (1), only with phase input] + [root height (1)]
 + J × [pos (3), normal (3), tangent (3)] + J × [vel (3), angvel (3)], J = 15 bodies in joint

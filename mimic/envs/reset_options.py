@@ -1,10 +1,11 @@
 """Reset options: which reference time to start from and how to perturb the initial state.
 
 Defaults reproduce DeepMimic's reference state initialisation (RSI): a random time, the
-simulated character a copy of the reference pose and velocity. The noise modes are those the
-thesis added (§6.2): random rotations U(−θ, θ) on every joint but hips and ankles (knees only
-when asked), additive U(−ε, ε) noise on the whole pose and velocity vector, the velocity
-scaled between zero and the reference (α), and a random heading of the reference origin.
+simulated character a copy of the reference pose and velocity. The noise modes are those
+MimicLab's predecessor added (docs/deepmimic-reference.md §5): random rotations U(−θ, θ) on
+every joint but hips and ankles (knees only when asked), additive U(−ε, ε) noise on the whole
+pose and velocity vector, the velocity scaled between zero and the reference (α), and a random
+heading of the reference origin.
 """
 
 from collections.abc import Mapping

@@ -1,5 +1,6 @@
-"""Rewards as pure functions: DeepMimic's 5-term imitation reward (spec §5) and the heading
-task reward (spec §13). AMP's style reward is the learner's (mimic/learn/amp.py).
+"""Rewards as pure functions: DeepMimic's 5-term imitation reward and the heading task
+reward (docs/deepmimic-reference.md §4, §12). AMP's style reward is the learner's
+(mimic/learn/amp.py).
 
 Imitation, simulated character 0 against reference 1 at the same time:
   r = Σ_k w_k·exp(−s_k·E_k) / Σ_k w_k, default w = pose 0.5, velocity 0.05,

@@ -1,5 +1,6 @@
-"""Termination rules (spec §6): which bodies may not touch the ground, runaway velocities,
-and the ground-penetration fix at reset. A contact counts when the geoms touch (model.py).
+"""Termination rules (docs/deepmimic-reference.md §5): which bodies may not touch the ground,
+runaway velocities, and the ground-penetration fix at reset. A contact counts when the geoms
+touch (model.py).
 """
 
 from collections.abc import Iterable

@@ -1,4 +1,5 @@
-"""Evaluation metrics in numpy (no MuJoCo, no torch): DTW cost and pose error (spec §12)."""
+"""Evaluation metrics in numpy (no MuJoCo, no torch): DTW cost and pose error
+(docs/deepmimic-reference.md §11)."""
 
 from mimic.eval.dtw import cost_matrix, dtw_cost, frame_costs
 from mimic.eval.pose_error import buffer_size, episode_metrics, pose_sample

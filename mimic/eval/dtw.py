@@ -1,5 +1,5 @@
 """Dynamic time warping between two sequences of pose samples (DeepMimic's
-DynamicTimeWarper, spec §12).
+DynamicTimeWarper; docs/deepmimic-reference.md §11).
 
 D is (N+1)×(M+1) with D[0, 0] = 0 and the rest of row and column 0 infinite;
 D[i, j] = c(a_{i−1}, b_{j−1}) + min(D[i−1, j−1], D[i−1, j], D[i, j−1]); the cost is D[N, M]

@@ -1,4 +1,5 @@
-"""Pose samples and the episode pose metrics of DeepMimic's AMP test mode (spec §12).
+"""Pose samples and the episode pose metrics of DeepMimic's AMP test mode
+(docs/deepmimic-reference.md §11).
 
 A pose sample (15 × 3) of a character at one control step: entry 0 = (0, root height, 0),
 entries 1..14 = joint origins minus the root position (world frame, no heading rotation).

@@ -1,4 +1,4 @@
-"""Adversarial motion priors (thesis §5.2; spec §10): PPO on a style reward from a
+"""Adversarial motion priors (docs/deepmimic-reference.md §8-§9): PPO on a style reward from a
 least-squares discriminator over 226-D transition features φ(s_t, s_{t-1}).
 
     L_D = ½·( mean_expert ½(D(x) - 1)² + mean_agent ½(D(x) + 1)² )

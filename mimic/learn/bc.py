@@ -1,4 +1,4 @@
-"""Behaviour cloning (thesis §3.1): maximum likelihood of the expert's actions,
+"""Behaviour cloning (docs/deepmimic-reference.md §13): maximum likelihood of the expert's actions,
 
     L_BC = -mean log π_θ(a_E | s_E)
          = mean Σ_j [ (a_j - μ_j(s))² / (2σ_j²) + log σ_j ] + const    (Gaussian π)

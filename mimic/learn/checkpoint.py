@@ -13,6 +13,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from mimic.atomic import save_atomic
+
 FORMAT = "mimiclab-train-checkpoint"
 VERSION = 1
 _NUMPY_TAG = "__numpy__"
@@ -47,9 +49,7 @@ def _unpack(obj: Any) -> Any:
 def save_checkpoint(path: Path, payload: dict[str, Any]) -> None:
     """Write atomically: a reader (or a resume after a kill) never sees half a file."""
     doc = {"format": FORMAT, "version": VERSION, **_pack(payload)}
-    tmp = path.with_name(f".{path.name}.tmp")
-    torch.save(doc, tmp)
-    os.replace(tmp, path)
+    save_atomic(path, lambda tmp: torch.save(doc, tmp))
 
 
 def load_checkpoint(path: str | os.PathLike) -> dict[str, Any]:

@@ -313,7 +313,8 @@ class TrainConfig(_Strict):
 
 
 class EvaluateConfig(_Strict):
-    """The `evaluate` job: a deterministic policy for K episodes (spec §12 metrics)."""
+    """The `evaluate` job: a deterministic policy for K episodes (the metrics of
+    docs/deepmimic-reference.md §11)."""
 
     source: str = Field(
         max_length=4096,

@@ -1,9 +1,9 @@
 """Evaluation: the deterministic (mean-action) policy for K episodes.
 
 Per episode: return and length, and where the env reports them in `info` (MimicLab's
-imitation envs do), the spec §12 metrics — the DTW cost between the simulated and the
-reference joint positions, and the mean per-step pose error. Optionally the first episode
-is rendered to an MP4 with a PNG poster (its frame at 1 s) beside it.
+imitation envs do), the metrics of docs/deepmimic-reference.md §11 — the DTW cost between the
+simulated and the reference joint positions, and the mean per-step pose error. Optionally the
+first episode is rendered to an MP4 with a PNG poster (its frame at 1 s) beside it.
 """
 
 import json
@@ -15,6 +15,7 @@ import imageio
 import numpy as np
 import torch
 
+from mimic.atomic import write_atomic
 from mimic.jobs.rundir import RunDir
 from mimic.learn.env_factory import ActionScaling, make_env
 from mimic.learn.networks import GaussianPolicy
@@ -101,7 +102,5 @@ def _write_frame(writer, env, path):
 
 def write_eval_record(run_dir: RunDir, name: str, record: dict[str, Any]) -> Path:
     path = run_dir.evals / f"{name}.json"
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(record, indent=2))
-    os.replace(tmp, path)
+    write_atomic(path, json.dumps(record, indent=2))
     return path

@@ -1,4 +1,5 @@
-"""GAIL and GAIfO (thesis §3.2): PPO on the reward of a cross-entropy discriminator.
+"""GAIL and GAIfO: PPO on the reward of a cross-entropy discriminator
+(docs/deepmimic-reference.md §13).
 
 GAIL's discriminator sees (s, a); GAIfO's sees (s, s') and so needs no expert actions.
 With D(x) = σ(logit(x)) the probability that x is the expert's:

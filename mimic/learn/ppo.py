@@ -1,4 +1,4 @@
-"""Proximal policy optimisation with the clipped surrogate (thesis §2.4; spec §11).
+"""Proximal policy optimisation with the clipped surrogate (docs/deepmimic-reference.md §10).
 
 For each minibatch of stochastic samples, with ρ = π_θ(a|s) / π_old(a|s):
 

@@ -1,7 +1,7 @@
 """Fixed-size sample buffers for the discriminators (AMP: 100 000 expert + 100 000 agent).
 
-Append until full, then overwrite uniformly random slots (spec §10); sampling is uniform
-over the filled part. All randomness comes from the caller's torch generator.
+Append until full, then overwrite uniformly random slots (docs/deepmimic-reference.md §9);
+sampling is uniform over the filled part. All randomness comes from the caller's torch generator.
 """
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""Natural policy gradient and TRPO (thesis §2.3).
+"""Natural policy gradient and TRPO (docs/deepmimic-reference.md §13).
 
 Maximise the linearised surrogate g·Δθ subject to the quadratic trust region
 ½·Δθᵀ F Δθ ≤ δ, F the Fisher information of π at θ_k (the Hessian of the mean KL):

@@ -1,5 +1,5 @@
 """Reward terms: 1 when the simulated state is the reference state, falling off with the error
-the spec's scales give, 0 once fallen; the AMP env's task-only reward and expert data; the
+DeepMimic's scales give, 0 once fallen; the AMP env's task-only reward and expert data; the
 heading reward."""
 
 import math
