@@ -10,6 +10,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     group = sub.add_parser("dataset", help="behaviour datasets from training checkpoints")
     cmds = group.add_subparsers(dest="command", required=True)
     add_stage_command(cmds, "build", "dataset", "measure checkpoints and collect a dataset")
+    ev = cmds.add_parser("evaluate", help="per checkpoint of a train run: DTW cost and length")
+    ev.add_argument("run", help="a train run directory")
+    ev.add_argument("--episodes", type=int, default=8, help="K episodes per checkpoint")
+    ev.add_argument("--horizon", type=float, help="episode horizon in s (default: the run's)")
+    ev.add_argument("--deterministic", action="store_true", help="mean actions, no sampling")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.set_defaults(func=_evaluate)
     stats = cmds.add_parser("stats", help="DTW cost and length statistics of a dataset")
     stats.add_argument("dataset", help="dataset file (.pt), a dataset run dir or a Minari dir")
     stats.add_argument("--bins", type=int, default=20)
@@ -30,7 +37,7 @@ def _load(source: str):
     from mimic.offline.dataset import OfflineDataset
 
     path = Path(source)
-    if path.is_dir() and (path / "job.yaml").exists():
+    if path.is_dir() and (path / "checkpoints").is_dir():  # a dataset run directory
         latest = RunDir(path).latest_checkpoint()
         if latest is None:
             raise CommandError(f"{source}: the run has no dataset yet (checkpoints/latest)")
@@ -39,6 +46,31 @@ def _load(source: str):
         return OfflineDataset.load(path)
     except (OSError, ValueError) as e:
         raise CommandError(str(e)) from None
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    """Writes RUN/eval/behaviour.json: the evaluation record of every checkpoint."""
+    from mimic.cli import CommandError
+    from mimic.jobs.rundir import RunDir
+    from mimic.learn.evaluate import write_eval_record
+    from mimic.offline.dataset import evaluate_checkpoints
+
+    if args.episodes < 1:
+        raise CommandError(f"--episodes must be at least 1, got {args.episodes}")
+    try:
+        records = evaluate_checkpoints(args.run, args.episodes, args.horizon,
+                                       not args.deterministic, args.seed)  # fmt: skip
+    except (OSError, ValueError) as e:
+        raise CommandError(str(e)) from None
+    record = {"checkpoints": records, "episodes": args.episodes,
+              "stochastic": not args.deterministic}  # fmt: skip
+    path = write_eval_record(RunDir(args.run), "behaviour", record)
+    for r in records:
+        c, n = r["dtw_cost"], r["length"]
+        print(f"  iteration {r['iteration']:8d}  DTW cost {c['mean']:8.2f} ± {c['std']:6.2f}"
+              f"  length {n['mean']:7.1f} ± {n['std']:5.1f}")  # fmt: skip
+    print(f"wrote {path}")
+    return 0
 
 
 def _stats(args: argparse.Namespace) -> int:

@@ -40,6 +40,11 @@ class DatasetConfig(_Strict):
     cost_band: tuple[float, float] | None = Field(
         None, description="keep checkpoints whose mean DTW cost is in [low, high] (D2, D3 bands)"
     )
+    cost_quantiles: tuple[float, float] | None = Field(
+        None,
+        description="keep checkpoints whose mean DTW cost lies between these quantiles of all "
+        "measured checkpoints' costs, e.g. [0.25, 0.75] for a middle band, [0, 0.2] for the best",
+    )
     transitions: int = Field(1_000_000, ge=1, description="target size (thesis: 1 M)")
     eval_episodes: int = Field(8, ge=1, description="K episodes per checkpoint for its statistics")
     horizon: float | None = Field(
@@ -51,7 +56,11 @@ class DatasetConfig(_Strict):
 
     @model_validator(mode="after")
     def _bands_ordered(self):
-        for name in ("iterations", "cost_band"):
+        if self.cost_quantiles is not None and not 0 <= self.cost_quantiles[0] <= 1:
+            raise ValueError("cost_quantiles: values must lie in [0, 1]")
+        if self.cost_quantiles is not None and not 0 <= self.cost_quantiles[1] <= 1:
+            raise ValueError("cost_quantiles: values must lie in [0, 1]")
+        for name in ("iterations", "cost_band", "cost_quantiles"):
             band = getattr(self, name)
             if band is not None and band[0] > band[1]:
                 raise ValueError(f"{name}: first value {band[0]} exceeds the second {band[1]}")
@@ -109,7 +118,9 @@ class MiloConfig(_Strict):
     dynamics: str = Field(description="dynamics ensemble (.pt / job:ID)")
     expert: ExpertSetConfig = Field(default_factory=ExpertSetConfig)
     discriminator: DiscriminatorConfig = Field(default_factory=DiscriminatorConfig)
-    penalty: float = Field(0.1, ge=0, le=1, description="λ of c = (1 − λ)·f + λ·b (eq. 4.5)")
+    penalty: float = Field(
+        0.1, ge=0, le=1, description="λ of c = (1 − λ)·f + λ·b/b̄ (eq. 4.5; b̄: b's data mean)"
+    )
     algo: TRPOConfig = Field(default_factory=lambda: TRPOConfig(name="npg", gamma=0.995))
     policy: PolicyConfig = Field(
         default_factory=lambda: PolicyConfig(

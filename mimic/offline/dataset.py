@@ -239,8 +239,18 @@ def build_dataset(
             progress(n + 1, len(paths), "checkpoints measured")
             if should_stop():
                 raise JobStopped("stopped while measuring checkpoints")
+        if cfg.cost_quantiles is not None and records:
+            costs = [r["dtw_cost"]["mean"] for r in records]
+            lo, hi = np.quantile(costs, cfg.cost_quantiles)
+            for r in records:
+                r["kept"] = r["kept"] and bool(lo <= r["dtw_cost"]["mean"] <= hi)
+            kept = [k for k in kept if records[k[0]]["kept"]]
         if not kept:
-            band = f"cost_band {cfg.cost_band}" if cfg.cost_band else f"iterations {cfg.iterations}"
+            band = f"cost_band {cfg.cost_band}" if cfg.cost_band else (
+                f"cost_quantiles {cfg.cost_quantiles}"
+                if cfg.cost_quantiles
+                else f"iterations {cfg.iterations}"
+            )
             measured = ", ".join(f"{r['iteration']}: {r['dtw_cost']['mean']:.1f}" for r in records)
             raise ValueError(
                 f"no checkpoint inside {band}; measured mean DTW costs {measured or 'none'}"
@@ -264,3 +274,13 @@ def build_dataset(
         if env is not None:
             env.close()
     return dataset, records
+
+
+def evaluate_checkpoints(
+    source: str | list[str], episodes: int, horizon: float | None, stochastic: bool, seed: int
+) -> list[dict[str, Any]]:
+    """Per checkpoint of a train run: mean/std DTW cost and length over `episodes` episodes
+    (thesis Fig. 6.3) — the measuring half of build_dataset, without collecting more."""
+    cfg = DatasetConfig(behaviour=source, transitions=1, eval_episodes=episodes,
+                        horizon=horizon, stochastic=stochastic, seed=seed)  # fmt: skip
+    return build_dataset(cfg)[1]

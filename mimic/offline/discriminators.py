@@ -1,7 +1,8 @@
 """The cost function f of MILO's inner maximisation (thesis §4.2.5, §6.5) on (s, s') pairs.
 
-Features (eq. 6.1): x = [norm(s), norm(s')], normalised by the expert set's statistics, so
-that the observation-only expert and the policy's model transitions meet in one space.
+Features (eq. 6.1): x = [norm(s), norm(s')], normalised by the statistics of the behaviour
+dataset's observations: they span both the expert's states and the policy's (the expert set's
+own spread is near zero in some numbers, which would blow those up for every other state).
 
 (a) RFF / MMD. The RBF kernel k(x, y) = exp(−‖x − y‖² / (2σ²)) is approximated by random
     Fourier features φ(x) = sqrt(2/D)·cos(Wx + b), W ~ N(0, σ⁻²·I), b ~ U[0, 2π), so that
@@ -22,11 +23,11 @@ from mimic.learn.networks import mlp
 
 
 class TransitionFeatures:
-    """x = [(s − μ)/σ, (s' − μ)/σ] with the expert observations' mean and std."""
+    """x = [(s − μ)/σ, (s' − μ)/σ] with the mean and std of the observations given."""
 
-    def __init__(self, expert_obs: np.ndarray, std_floor: float = 1e-3):
-        self.mean = expert_obs.mean(0).astype(np.float32)
-        self.std = np.maximum(expert_obs.std(0), std_floor).astype(np.float32)
+    def __init__(self, obs: np.ndarray, std_floor: float = 1e-2):
+        self.mean = obs.mean(0).astype(np.float32)
+        self.std = np.maximum(obs.std(0), std_floor).astype(np.float32)
 
     def __call__(self, obs: np.ndarray, next_obs: np.ndarray) -> np.ndarray:
         return np.concatenate([(obs - self.mean) / self.std, (next_obs - self.mean) / self.std], -1)

@@ -7,7 +7,7 @@
     for k = 0, 1, ...:
         D_k  = rollouts of π_k in SimEnv (member = reset count mod N)
         f_k  = argmax_f E_{D_k}[f(s, s')] − E_{D_e}[f(s, s')]             (discriminators.py)
-        c_k  = (1 − λ)·f_k(s, s') + λ·b(s, a)                              (eq. 4.5)
+        c_k  = (1 − λ)·f_k(s, s') + λ·b(s, a)/b̄                           (eq. 4.5)
         π_{k+1} = NPG/TRPO step on the reward −c_k, value fit             (mimic.learn.trpo)
 
 Logged per iteration: the IPM return Σ −f_k over a model episode and the model episode length
@@ -65,6 +65,19 @@ def behaviour_cloning(policy, obs, actions, epochs: int, batch: int, lr: float,
     return curve
 
 
+def data_bonus_scale(ensemble_path, data: dict[str, np.ndarray], seed: int, n: int = 4096):
+    """b̄: the mean bonus over (a sample of) the offline data. The bonus is in the model's
+    normalised Δs units and the discriminator's f in its own; dividing b by b̄ makes b ≈ 1 on
+    the data, so that λ means the same for every ensemble (our choice, not the thesis')."""
+    from mimic.offline.dynamics import Ensemble, disagreement
+
+    ensemble, _ = Ensemble.load(ensemble_path)
+    idx = np.random.default_rng(seed).permutation(len(data["obs"]))[:n]
+    b = disagreement(ensemble, torch.as_tensor(data["obs"][idx]),
+                     torch.as_tensor(data["actions"][idx]))  # fmt: skip
+    return max(float(b.mean()), 1e-8)
+
+
 def build_policy(p, data: dict[str, np.ndarray], env_spec: dict[str, Any]):
     """The policy for the dataset's env, its normaliser fixed to the dataset's statistics."""
     env = make_env(env_spec["id"], env_spec["kwargs"])
@@ -94,7 +107,7 @@ class Milo:
         self.data = self.dataset.transitions()
         horizon = cfg.expert.horizon or env_spec["kwargs"].get("horizon")
         expert = expert_transitions(env_spec, cfg.expert.trajectories, horizon, cfg.seed + 17)
-        self.features = TransitionFeatures(expert["obs"])
+        self.features = TransitionFeatures(self.data["obs"])
         expert_x = self.features(expert["obs"], expert["next_obs"])
         d = cfg.discriminator
         if d.kind == "rff":
@@ -106,6 +119,7 @@ class Milo:
         self.value = ValueFunction(self.spec.obs_dim, cfg.policy.value_hidden,
                                    cfg.policy.activation, self.policy.obs_norm)  # fmt: skip
         self.learner = TRPO(self.policy, self.value, cfg.algo)
+        self.bonus_scale = data_bonus_scale(cfg.dynamics, self.data, cfg.seed)
         self.iteration = -1
         self.sim_kwargs = {"ensemble": str(cfg.dynamics), "env_id": env_spec["id"],
                            "env_kwargs": env_spec["kwargs"]}  # fmt: skip
@@ -122,7 +136,7 @@ class Milo:
         x = self.features(batch.obs, batch.next_obs)
         disc_stats = self.disc.update(x)
         f = self.disc(x)
-        bonus = batch.extras["bonus"].reshape(len(batch)).astype(np.float64)
+        bonus = batch.extras["bonus"].reshape(len(batch)).astype(np.float64) / self.bonus_scale
         cost = milo_cost(f, bonus, cfg.penalty)
         stats = self.learner.update(batch, self.generator, rewards=-cost)
         self.iteration += 1
@@ -131,7 +145,8 @@ class Milo:
             "model_episode_length": float(np.mean(batch.episode_lengths))
             if batch.episode_lengths
             else float(len(batch)),
-            "bonus_mean": float(bonus.mean()),
+            "bonus_mean": float(bonus.mean()),  # in units of b̄
+            "bonus_scale": self.bonus_scale,
             "cost_mean": float(cost.mean()),
             "f_mean": float(f.mean()),
             **disc_stats,
@@ -207,7 +222,7 @@ def run_milo(
             write_eval_record(run_dir, "bc_warmstart", {"nll_per_epoch": milo.warm_start()})
     rollout = RolloutConfig(samples_per_iter=cfg.samples_per_iter, num_envs=cfg.num_envs)
     workers = Sampler(SIM_ENV_ID, milo.sim_kwargs, milo.env_spec["action_scaling"], cfg.seed,
-                      rollout, ["bonus"])  # fmt: skip
+                      rollout, milo.spec, ["bonus"])  # fmt: skip
     try:
         while milo.iteration + 1 < cfg.iterations:
             row = milo.step(workers)

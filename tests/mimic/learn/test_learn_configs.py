@@ -9,7 +9,8 @@ from mimic.learn.config import TrainConfig
 from mimic.learn.train import train
 
 CONFIGS = Path(__file__).parents[3] / "configs"
-ALL = sorted(p.name for p in CONFIGS.glob("*.yaml"))
+# offline_*.yaml are studies of several stages (tests/mimic/offline/test_study.py)
+ALL = sorted(p.name for p in CONFIGS.glob("*.yaml") if not p.name.startswith("offline_"))
 
 
 @pytest.mark.parametrize("name", ALL)

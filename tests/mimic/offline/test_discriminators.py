@@ -65,11 +65,11 @@ def test_neural_discriminator_costs_the_policy_more_than_the_expert():
     assert (cost(expert) >= 0).all()
 
 
-def test_transition_features_normalise_both_states_by_the_expert():
+def test_transition_features_normalise_both_states_alike():
     expert = np.array([[0.0, 10.0], [2.0, 30.0]], dtype=np.float32)
     feats = TransitionFeatures(expert)
     x = feats(expert, expert[::-1])
-    np.testing.assert_allclose(x, [[-1, -1, 1, 1], [1, 1, -1, -1]])
+    np.testing.assert_allclose(x, [[-1, -1, 1, 1], [1, 1, -1, -1]])  # by the given states
 
 
 def test_cost_mixes_discriminator_and_bonus_by_lambda():
