@@ -118,15 +118,19 @@ def test_evaluate_job_writes_its_record_and_clip(tmp_path):
     clip = job.path / "clips" / "eval.mp4"
     assert clip.stat().st_size > 1000 and clip.with_suffix(".png").exists()
     assert job.read_result()["return"]["mean"] == record["return"]["mean"]
-    # a job on a missing source is a bad config: exit status 2, the field named, no result
-    bad = RunDir(tmp_path / "bad_job")
-    bad.write_job("evaluate", {"source": str(tmp_path / "nothing")})
-    proc = subprocess.run(
-        [sys.executable, "-m", "mimic.cli", "job", "run", str(bad.path)],
-        capture_output=True,
-        text=True,
-    )
-    assert proc.returncode == 2
-    assert "config error in source:" in proc.stdout
-    assert "neither a run directory nor a checkpoint file" in proc.stdout
-    assert bad.read_result() is None
+    # a missing source is refused by the config model, a file that is no checkpoint by the run:
+    # both are a bad config (exit status 2) naming the field, and leave no result
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    for source, said in [
+        (tmp_path / "nothing", "neither a run directory nor a checkpoint file"),
+        (tmp_path / "junk.pt", "config error in source: "),
+    ]:
+        bad = RunDir(tmp_path / f"bad_{source.name}")
+        bad.write_job("evaluate", {"source": str(source)})
+        proc = subprocess.run(
+            [sys.executable, "-m", "mimic.cli", "job", "run", str(bad.path)],
+            capture_output=True,
+            text=True,
+        )
+        assert proc.returncode == 2 and said in proc.stdout and "source" in proc.stdout
+        assert bad.read_result() is None
