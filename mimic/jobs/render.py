@@ -2,6 +2,7 @@
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from mimic.errors import ConfigError
 from mimic.motion.library import motion_path
 
 
@@ -29,10 +30,13 @@ class RenderConfig(BaseModel):
 
 
 def run(config: RenderConfig, ctx) -> dict:
-    from mimic.motion import load_motion
+    from mimic.motion import MotionFormatError, load_motion
     from mimic.render import RenderSettings, render_motion
 
-    motion = load_motion(motion_path(config.motion))
+    try:
+        motion = load_motion(motion_path(config.motion))
+    except (MotionFormatError, OSError) as e:  # a file that is there but is no clip
+        raise ConfigError("motion", str(e)) from None
     settings = RenderSettings(
         width=config.width,
         height=config.height,

@@ -61,6 +61,16 @@ def test_rejected_job_exits_2_and_writes_no_result(tmp_path):
     assert run.read_result() is None
 
 
+def test_a_clip_file_that_does_not_load_exits_2_naming_the_motion(tmp_path):
+    clip = tmp_path / "broken.txt"
+    clip.write_text('{"Loop": "wrap", "Frames": [[0.1, 1.0]]}')  # a frame of 2 numbers, not 44
+    run = RunDir(tmp_path / "run")
+    run.write_job("render", validate_config("render", {"motion": str(clip)}).model_dump())
+    done = run_job(run.path)
+    assert done.returncode == 2 and run.read_result() is None
+    assert "job config error in motion:" in done.stdout and "broken.txt" in done.stdout
+
+
 def test_every_kind_publishes_a_json_schema():
     for kind in job_kinds().values():
         schema = kind.config_model.model_json_schema()
