@@ -1,18 +1,18 @@
 # Offline imitation, small walk study (issue 10): BC on D1/D2/D3-like datasets against MILO
-# with the RFF and the neural discriminator, all on 2 cores in about 30 minutes.
+# with the RFF and the neural discriminator, all on 2 cores in about 30 minutes (quiet machine).
 # Behaviour policies: the checkpoints of a short DeepMimic walk run, made first with
 #   mimic train configs/deepmimic_walk.yaml --out out/offline/behaviour_walk \
 #     --set max_wall_time_s=2700 --set checkpoint_every=12 --set eval_every=0
 # then: mimic milo study configs/offline_walk_study.yaml --out out/offline/walk_study
-# Smaller than the thesis (§6.4-6.5) to fit the budget: 5 s horizon (thesis 10 s), 20 k
+# Smaller than the thesis (docs/offline/README.md) to fit the budget: 5 s horizon (thesis 10 s), 8 k
 # transitions (1 M), an ensemble of 4 × 256 units trained 40 epochs (4 × 512, 500 epochs),
-# 40 MILO iterations; bands are quantiles of the measured checkpoints' mean DTW cost.
+# 30 MILO iterations; bands are quantiles of the measured checkpoints' mean DTW cost.
 stages:
   - name: d1
     kind: dataset
     config: &dataset
       behaviour: out/offline/behaviour_walk
-      transitions: 20000
+      transitions: 8000
       eval_episodes: 4
       horizon: 5.0
       seed: 0
@@ -54,7 +54,7 @@ stages:
       penalty: 0.1
       samples_per_iter: 2048
       num_envs: 8
-      iterations: 40
+      iterations: 30
       bc_warmstart_epochs: 5
       eval_every: 5
       eval_episodes: 4

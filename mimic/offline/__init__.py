@@ -1,4 +1,4 @@
-"""Offline imitation (thesis chapter 4, §6.4-§6.5): behaviour datasets from training
+"""Offline imitation (docs/offline/README.md): behaviour datasets from training
 checkpoints, an observation-only expert set from the clip, a dynamics ensemble, a Gymnasium
 env that steps it (`mimic/SimEnv-v0`), MILO and behaviour-cloning baselines.
 

@@ -1,4 +1,4 @@
-"""Behaviour cloning on a behaviour dataset (thesis §6.4.1, Fig. 6.5): the offline baseline.
+"""Behaviour cloning on a behaviour dataset (docs/offline/README.md §1): the offline baseline.
 
 Maximum likelihood of the dataset's actions (mimic.learn.bc's Gaussian NLL) by minibatch
 Adam, one epoch = one pass; every `eval_every` epochs the deterministic policy runs in the

@@ -2,7 +2,7 @@
 
 Torch- and MuJoCo-free, so the API validates submissions with them. A stage names an
 earlier stage's output by path (CLI) or by `job:ID` (service; the API resolves it to the
-job's stored file). Defaults follow the thesis (chapter 4, §6.4-§6.5, Table 6.2) where it
+job's stored file). Defaults follow the thesis (docs/offline/README.md) where it
 gives a number; deviations are noted on their fields.
 """
 
@@ -27,8 +27,8 @@ STAGE_INPUTS: dict[str, dict[str, str]] = {
 
 
 class DatasetConfig(_Strict):
-    """Behaviour dataset (thesis §6.4.1): per-checkpoint statistics (Fig. 6.3), then (s, a, s')
-    transitions from the checkpoints inside the bands, to a target size (Table 6.1, Fig. 6.4)."""
+    """Behaviour dataset (docs/offline/README.md §1): per-checkpoint statistics, then (s, a, s')
+    transitions from the checkpoints inside the bands, to a target size."""
 
     behaviour: str | list[str] = Field(
         description="the behaviour policies: a train run directory (all its checkpoints), a list "
@@ -70,7 +70,7 @@ class DatasetConfig(_Strict):
 
 
 class DynamicsConfig(_Strict):
-    """Dynamics ensemble (thesis §6.4.2, Table 6.2 defaults)."""
+    """Dynamics ensemble (docs/offline/README.md §3: Table 6.2 defaults)."""
 
     dataset: str = Field(description="dataset file (.pt), Minari directory, or job:ID")
     ensemble_size: int = Field(4, ge=2, le=16, description="N models (>= 2 for the bonus)")
@@ -88,7 +88,7 @@ class DynamicsConfig(_Strict):
 
 
 class ExpertSetConfig(_Strict):
-    """Observation-only expert set from the clip (thesis §6.4.3)."""
+    """Observation-only expert set from the clip (docs/offline/README.md §2)."""
 
     trajectories: int = Field(200, ge=1, description="kinematic playbacks (thesis: 200)")
     horizon: float | None = Field(None, gt=0, description="seconds; None: the dataset's horizon")
@@ -112,7 +112,7 @@ class DiscriminatorConfig(_Strict):
 
 
 class MiloConfig(_Strict):
-    """MILO from observations (thesis Algorithm 4.1 with the (s, s') discriminator of eq. 6.1)."""
+    """MILO from observations (docs/offline/README.md §5)."""
 
     dataset: str = Field(description="behaviour dataset (.pt / Minari dir / job:ID)")
     dynamics: str = Field(description="dynamics ensemble (.pt / job:ID)")
@@ -141,7 +141,7 @@ class MiloConfig(_Strict):
 
 
 class BCStageConfig(_Strict):
-    """Behaviour cloning on a behaviour dataset (thesis §6.4.1, Fig. 6.5)."""
+    """Behaviour cloning on a behaviour dataset (docs/offline/README.md §1)."""
 
     dataset: str = Field(description="behaviour dataset (.pt / Minari dir / job:ID)")
     policy: PolicyConfig = Field(

@@ -1,4 +1,4 @@
-"""Behaviour datasets (thesis §6.4.1): (s, a, s') transitions of training checkpoints.
+"""Behaviour datasets (docs/offline/README.md §1): (s, a, s') transitions of training checkpoints.
 
 Every checkpoint is first measured on its own (K episodes: mean/std DTW cost and length,
 Fig. 6.3); checkpoints inside the iteration band and the DTW-cost band are kept, and their
@@ -280,7 +280,7 @@ def evaluate_checkpoints(
     source: str | list[str], episodes: int, horizon: float | None, stochastic: bool, seed: int
 ) -> list[dict[str, Any]]:
     """Per checkpoint of a train run: mean/std DTW cost and length over `episodes` episodes
-    (thesis Fig. 6.3) — the measuring half of build_dataset, without collecting more."""
+    (docs/offline/README.md §1) — the measuring half of build_dataset, without collecting more."""
     cfg = DatasetConfig(behaviour=source, transitions=1, eval_episodes=episodes,
                         horizon=horizon, stochastic=stochastic, seed=seed)  # fmt: skip
     return build_dataset(cfg)[1]

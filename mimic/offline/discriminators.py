@@ -1,4 +1,4 @@
-"""The cost function f of MILO's inner maximisation (thesis §4.2.5, §6.5) on (s, s') pairs.
+"""The cost function f of MILO's inner maximisation (docs/offline/README.md §5) on (s, s') pairs.
 
 Features (eq. 6.1): x = [norm(s), norm(s')], normalised by the statistics of the behaviour
 dataset's observations: they span both the expert's states and the policy's (the expert set's

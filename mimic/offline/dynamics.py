@@ -1,4 +1,4 @@
-"""The dynamics ensemble (thesis §4.2.2, §6.4.2): N DenseNet-style MLPs predicting Δs.
+"""The dynamics ensemble (docs/offline/README.md §3): N DenseNet-style MLPs predicting Δs.
 
 Each model maps normalised (s, a) to the normalised change of state,
 
@@ -108,7 +108,7 @@ class Ensemble(nn.Module):
 
 @torch.no_grad()
 def disagreement(ensemble: Ensemble, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-    """b(s, a) = max_{i,j} ‖P̂_i(s, a) − P̂_j(s, a)‖₂ (thesis §4.2.3), measured in the
+    """b(s, a) = max_{i,j} ‖P̂_i(s, a) − P̂_j(s, a)‖₂ (docs/offline/README.md §5), measured in the
     normalised Δs units the models predict (raw units would let the velocities dominate)."""
     y = ensemble.predict_normalised(obs, actions)  # (N, B, S)
     diff = (y[:, None] - y[None]).norm(dim=-1)  # (N, N, B)

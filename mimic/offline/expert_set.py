@@ -1,4 +1,4 @@
-"""The observation-only expert set from the reference motion alone (thesis §6.4.3).
+"""The observation-only expert set from the reference motion alone (docs/offline/README.md §2).
 
 Each trajectory is a kinematic playback of the clip (the env's `kinematic=True`: the
 character is set to the reference pose and velocity every step, actions are ignored) from a

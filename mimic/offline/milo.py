@@ -1,4 +1,4 @@
-"""MILO from observations (thesis Algorithm 4.1 with the (s, s') cost of eq. 6.1).
+"""MILO from observations (docs/offline/README.md §5).
 
     input: behaviour dataset D_o (s, a, s'), dynamics ensemble {P̂_1..P̂_N} trained on it,
            observation-only expert set D_e (s, s') from the clip (expert_set.py)

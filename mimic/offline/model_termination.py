@@ -1,4 +1,4 @@
-"""Termination of a model-predicted state (thesis §6.4.4), from the observation alone.
+"""Termination of a model-predicted state (docs/offline/README.md §4), from the observation alone.
 
 The simulator ends an episode when a fall body touches the ground or a body moves faster
 than 100 (mimic.envs.termination). A predicted observation has no contacts, so the rules are

@@ -1,4 +1,4 @@
-"""`mimic/SimEnv-v0`: a Gymnasium env that steps a learned dynamics model (thesis §6.4.4).
+"""`mimic/SimEnv-v0`: a Gymnasium env stepping a learned dynamics model (docs/offline/README.md §4).
 
 reset: the real env's reset (its reset distribution: a random clip time), and the next
     ensemble member in turn (reset count mod N) unless `member` fixes one.
