@@ -1,80 +1,102 @@
-"""Learner throughput: rollout samples/s on the DeepMimic walk env (in-process vs worker
-processes), and the time of one PPO update (4096 samples, 1024-512 networks) on the CPU
-and, where torch sees one, on CUDA. Prints figures and the ratios measured in this run.
+"""End-to-end training throughput on DeepMimic walk: samples/s of `mimic train` (rollouts and
+PPO updates) with the batched sampler, against the training code it replaced, in one run.
 
-    .venv/bin/python bench/learn_throughput.py [--samples 4096] [--workers 2]
+The peer is the whole `mimic` package of commit BASE (the last one with the per-slot
+sampler), extracted from git and run as it was: in-process slots, one torch thread. Both
+paths train configs/deepmimic_walk.yaml as of BASE (the same algorithm and batch) for
+`--iterations` iterations, alternating `--repeats` times; the new path changes only the
+sampler settings (num_envs, num_workers, torch_threads). A run's rate is counted from its
+second metrics row to its last (startup and the first iteration excluded). Prints each run,
+the medians, the machine's load average, and last one JSON line.
+
+    .venv/bin/python bench/learn_throughput.py [--iterations 8] [--repeats 2]
+        [--num-envs 32] [--workers 2] [--threads 2]
 """
 
 import argparse
-import time
+import io
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tarfile
+import tempfile
+from pathlib import Path
 
-import torch
+import yaml
 
-from mimic.learn.config import PPOConfig, TrainConfig
-from mimic.learn.networks import ValueFunction
-from mimic.learn.policy import spec_for_run
-from mimic.learn.ppo import PPO
-from mimic.learn.rollout import RolloutWorkers
-
-ENV = {"id": "mimic/HumanoidImitate-v0", "kwargs": {"motion": "walk"}, "action_scaling": "none"}
-
-
-def rollout_rate(cfg: TrainConfig, workers: int, samples: int) -> tuple[float, object]:
-    spec, _ = spec_for_run(cfg)
-    policy = spec.build()
-    with RolloutWorkers(
-        cfg.env.id, cfg.env.kwargs, "none", 0, 8, workers, spec, ["amp_obs"]
-    ) as pool:
-        pool.collect(policy, 0, 256, 1.0)  # warm-up: imports, first resets
-        t0 = time.perf_counter()
-        batch = pool.collect(policy, 1, samples, 1.0)
-        return len(batch) / (time.perf_counter() - t0), batch
+BASE = "4eac4d4"  # the per-slot sampler, with the one-policy-module fix
+REPO = Path(__file__).resolve().parents[1]
+CONFIG = "configs/deepmimic_walk.yaml"
 
 
-def update_time(cfg: TrainConfig, batch, device: str, repeats: int = 3) -> float:
-    spec, _ = spec_for_run(cfg)
-    policy = spec.build()
-    value = ValueFunction(spec.obs_dim, [1024, 512], "relu", policy.obs_norm)
-    policy.to(device)
-    value.to(device)
-    ppo = PPO(policy, value, PPOConfig())
-    gen = torch.Generator().manual_seed(0)
-    ppo.update(batch, gen)  # warm-up
-    if device == "cuda":
-        torch.cuda.synchronize()
-    t0 = time.perf_counter()
-    for _ in range(repeats):
-        ppo.update(batch, gen)
-    if device == "cuda":
-        torch.cuda.synchronize()
-    return (time.perf_counter() - t0) / repeats
+def extract_base(dest: Path) -> Path:
+    tar = subprocess.run(
+        ["git", "-C", str(REPO), "archive", BASE, "mimic", "motions", CONFIG],
+        check=True,
+        capture_output=True,
+    ).stdout
+    with tarfile.open(fileobj=io.BytesIO(tar)) as f:
+        f.extractall(dest, filter="data")
+    return dest
+
+
+def train_rate(code: Path, cfg: Path, out: Path, overrides: list[str]) -> dict[str, float]:
+    sets = [a for kv in overrides for a in ("--set", kv)]
+    cmd = [sys.executable, "-m", "mimic.cli", "train", str(cfg), "--out", str(out), "--quiet"]
+    env = {**os.environ, "PYTHONPATH": str(code)}
+    subprocess.run([*cmd, *sets], check=True, env=env, cwd=code, stdout=subprocess.DEVNULL)
+    rows = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    first, last = rows[0], rows[-1]
+    rate = (last["samples"] - first["samples"]) / (last["wall_time"] - first["wall_time"])
+    later = rows[1:]
+    collect = sum(r["iteration_samples"] / r["samples_per_s"] for r in later)
+    total = sum(r["iteration_s"] for r in later)
+    return {"samples_per_s": rate, "rollout_s": collect / len(later),
+            "update_s": (total - collect) / len(later)}  # fmt: skip
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--samples", type=int, default=4096)
+    ap.add_argument("--iterations", type=int, default=8)
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--num-envs", type=int, default=32)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--threads", type=int, default=1, help="torch threads of the learner")
+    ap.add_argument("--threads", type=int, default=2, help="torch threads of the learner")
     args = ap.parse_args()
-    torch.set_num_threads(args.threads)
-    cfg = TrainConfig.model_validate({"env": ENV})
-    local, batch = rollout_rate(cfg, 0, args.samples)
-    print(f"rollout, 8 envs in-process:          {local:8.0f} samples/s")
-    if args.workers:
-        pooled, _ = rollout_rate(cfg, args.workers, args.samples)
-        print(
-            f"rollout, 8 envs on {args.workers} worker processes: {pooled:8.0f} samples/s "
-            f"({pooled / local:.2f}x in-process)"
-        )
-    cpu = update_time(cfg, batch, "cpu")
-    print(f"PPO update, {len(batch)} samples, CPU ({args.threads} thread): {cpu:6.2f} s")
-    if torch.cuda.is_available():
-        gpu = update_time(cfg, batch, "cuda")
-        name = torch.cuda.get_device_name()
-        print(
-            f"PPO update, {len(batch)} samples, CUDA ({name}): {gpu:6.3f} s "
-            f"({cpu / gpu:.1f}x faster than the CPU)"
-        )
+    new = [f"rollout.num_envs={args.num_envs}", f"rollout.num_workers={args.workers}",
+           f"torch_threads={args.threads}"]  # fmt: skip
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        base = extract_base(tmp / "base")
+        doc = yaml.safe_load((base / CONFIG).read_text())
+        doc.update(iterations=args.iterations, eval_every=0, eval_episodes=0,
+                   checkpoint_every=10**6, max_wall_time_s=None)  # fmt: skip
+        cfg = tmp / "walk.yaml"
+        cfg.write_text(yaml.safe_dump(doc))
+        r = doc["rollout"]
+        print(f"DeepMimic walk, {r['samples_per_iter']} samples/iteration, "
+              f"{args.iterations} iterations per run; new: {' '.join(new)}")  # fmt: skip
+        load_before = os.getloadavg()
+        runs: dict[str, list[dict[str, float]]] = {"old": [], "new": []}
+        for k in range(args.repeats):
+            for name, code, sets in (("old", base, []), ("new", REPO, new)):
+                fig = train_rate(code, cfg, tmp / f"{name}{k}", sets)
+                runs[name].append(fig)
+                print(f"  {name} run {k}: {fig['samples_per_s']:7.0f} samples/s "
+                      f"(rollout {fig['rollout_s']:.2f} s + update {fig['update_s']:.2f} s "
+                      "per iteration)")  # fmt: skip
+        load_after = os.getloadavg()
+    old = statistics.median(f["samples_per_s"] for f in runs["old"])
+    fast = statistics.median(f["samples_per_s"] for f in runs["new"])
+    print(f"per-slot sampler, 8 envs in-process, 1 torch thread (commit {BASE}): {old:7.0f} /s")
+    print(f"batched sampler, {' '.join(new)}: {fast:7.0f} /s ({fast / old:.2f}x)")
+    print(f"load average before {load_before[0]:.2f}, after {load_after[0]:.2f} "
+          f"({os.cpu_count()} cores)")  # fmt: skip
+    print(json.dumps({"new_samples_per_s": round(fast, 1), "old_samples_per_s": round(old, 1),
+                      "ratio": round(fast / old, 3), "load_average": round(load_after[0], 2),
+                      "new_settings": new}))  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ from mimic.learn.evaluate import evaluate_policy, write_eval_record
 from mimic.learn.learners import build_learner
 from mimic.learn.networks import ValueFunction
 from mimic.learn.policy import spec_for_run
-from mimic.learn.rollout import RolloutWorkers
+from mimic.learn.rollout import Sampler
 
 
 def resolve_device(name: str) -> torch.device:
@@ -63,16 +63,14 @@ class Trainer:
         self.learner = build_learner(cfg, self.policy, self.value)
         self.iteration = -1  # last finished iteration
         self.samples = 0
-        self.workers: RolloutWorkers | None = None
+        self.sampler: Sampler | None = None
         if self.learner.needs_rollouts:
-            r = cfg.rollout
-            self.workers = RolloutWorkers(
+            self.sampler = Sampler(
                 cfg.env.id,
                 cfg.env.kwargs,
                 cfg.env.action_scaling,
                 cfg.seed,
-                r.num_envs,
-                r.num_workers,
+                cfg.rollout,
                 self.spec,
                 self.learner.info_keys,
             )
@@ -89,7 +87,7 @@ class Trainer:
             "optimisers": self.learner.optimiser_states(),
             "learner": self.learner.extra_state(),
             "rng": {"torch": torch.get_rng_state(), "generator": self.generator.get_state()},
-            "envs": self.workers.states() if self.workers else [],
+            "envs": self.sampler.states() if self.sampler else [],
         }
         path = self.run_dir.checkpoint_path(self.iteration)
         save_checkpoint(path, payload)
@@ -105,8 +103,12 @@ class Trainer:
         if state.get("kind") != "train":
             raise CheckpointError(f"{path}: not a training checkpoint")
         saved = TrainConfig.model_validate(state["config"])
+        # the samples do not depend on how the slots are spread over worker processes
+        spread = {"num_workers": 0}
+        saved.rollout = saved.rollout.model_copy(update=spread)
+        this = self.cfg.model_copy(update={"rollout": self.cfg.rollout.model_copy(update=spread)})
         for section in ("env", "algo", "policy", "rollout"):
-            if getattr(saved, section) != getattr(self.cfg, section):
+            if getattr(saved, section) != getattr(this, section):
                 raise CheckpointError(
                     f"{path}: its '{section}' config differs from this run's; resuming would "
                     "mix two experiments"
@@ -122,8 +124,8 @@ class Trainer:
         self.learner.load_extra_state(state["learner"])
         torch.set_rng_state(state["rng"]["torch"])
         self.generator.set_state(state["rng"]["generator"])
-        if self.workers:
-            self.workers.restore(state["envs"])
+        if self.sampler:
+            self.sampler.restore(state["envs"])
         self.iteration = int(state["iteration"])
         self.samples = int(state["samples"])
         self.run_dir.truncate_metrics_after(self.iteration)
@@ -134,21 +136,18 @@ class Trainer:
         """One iteration; returns its metrics row (without step/wall_time)."""
         cfg = self.cfg
         t0 = time.monotonic()
-        if self.workers is None:  # offline learners (BC): no env steps
+        if self.sampler is None:  # offline learners (BC): no env steps
             metrics = self.learner.update(None, self.generator)
             self._sync_actor()
             self.samples += int(metrics.pop("samples"))
             self.iteration += 1
             return {"samples": float(self.samples), "iteration_s": time.monotonic() - t0, **metrics}
         rate = cfg.rollout.exploration.rate(self.samples)
-        batch = self.workers.collect(
-            self.actor,
-            self.iteration + 1,
-            cfg.rollout.samples_per_iter,
-            rate,
-            cfg.rollout.finish_episodes,
-            cfg.rollout.max_episode_steps_cap,
-        )
+        # one thread for the small per-step forwards: a second one would spin on the cores the
+        # env workers step on; the update gets the configured threads
+        torch.set_num_threads(1)
+        batch = self.sampler.collect(self.actor, self.iteration + 1, rate)
+        torch.set_num_threads(cfg.torch_threads)
         collect_s = time.monotonic() - t0
         metrics = self.learner.update(batch, self.generator)
         # after the update, as DeepMimic does: the update sees the normaliser the samples
@@ -191,8 +190,8 @@ class Trainer:
         return record
 
     def close(self) -> None:
-        if self.workers:
-            self.workers.close()
+        if self.sampler:
+            self.sampler.close()
 
 
 def train(

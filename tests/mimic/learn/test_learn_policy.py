@@ -1,5 +1,6 @@
 """One policy module: the learner, rollout workers and loaded checkpoints build the same policy."""
 
+import numpy as np
 import torch
 
 from mimic.jobs.rundir import RunDir
@@ -19,6 +20,7 @@ def _cfg(workers: int) -> TrainConfig:
                 "hidden": [16],
                 "value_hidden": [16],
                 "init_std": 0.3,
+                "init_output_scale": 1.0,
                 "obs_norm_std_floor": FLOOR,
                 "obs_norm_samples": 5000,
             },
@@ -49,25 +51,23 @@ def test_an_old_state_dict_without_the_settings_loads_with_the_configured_ones()
     assert float(fresh.obs_norm.std_floor) == FLOOR
 
 
-def test_worker_and_learner_act_with_the_same_normaliser(tmp_path):
+def test_worker_and_learner_log_probabilities_agree(tmp_path):
     trainer = Trainer(_cfg(1), RunDir(tmp_path))
     try:
         trainer.step()  # the normaliser now has statistics, some std below the floor
         norm = trainer.policy.obs_norm
-        raw_std = (norm.m2 / norm.count).sqrt()
-        assert (raw_std < FLOOR).any()
-        batch = trainer.workers.collect(trainer.actor, 1, 200, rate=0.0)  # mean actions only
+        assert ((norm.m2 / norm.count).sqrt() < FLOOR).any()
+        batch = trainer.sampler.collect(trainer.actor, 1, rate=1.0)
         obs, actions = torch.as_tensor(batch.obs), torch.as_tensor(batch.actions)
         with torch.no_grad():
-            learner_mean = trainer.policy.mean_action(obs)
-            # what a worker with the default floor (the bug of issue 8) would have done
-            stale = PolicySpec.from_dict({**trainer.spec.to_dict(), "obs_norm_std_floor": 0.02})
-            stale_policy = stale.build()
-            stale_policy.load_state_dict(trainer.policy.state_dict())
-            stale_policy.obs_norm.std_floor.fill_(0.02)
-            stale_mean = stale_policy.mean_action(obs)
-        assert torch.allclose(actions, learner_mean, atol=1e-6)
-        assert not torch.allclose(actions, stale_mean, atol=1e-3)
+            learner = trainer.policy.log_prob(obs, actions).numpy()
+            # what a policy with the default floor (the bug of issue 8) would have computed
+            stale = trainer.spec.build()
+            stale.load_state_dict(trainer.policy.state_dict())
+            stale.obs_norm.std_floor.fill_(0.02)
+            stale_lp = stale.log_prob(obs, actions).numpy()
+        np.testing.assert_allclose(batch.log_probs, learner, rtol=0, atol=1e-4)
+        assert np.abs(batch.log_probs - stale_lp).max() > 1.0
     finally:
         trainer.close()
 

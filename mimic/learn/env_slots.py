@@ -1,0 +1,345 @@
+"""Groups of env slots that sample whole iterations straight into shared arrays.
+
+The sampler (mimic/learn/rollout.py) owns N env slots, split into groups: one in the
+learner's process, or one per worker process. A `SlotGroup` holds slots [lo, hi), their envs
+and their exploration generators, and a policy; per step it runs the policy over its active
+slots' observations (one batched forward, in chunks of FORWARD_ROWS rows), draws each slot's
+noise from that slot's generator, steps the envs and writes every sample into the slot's row
+of the shared arrays. A worker group runs a whole iteration on one request: the policy's
+weights go out (the policy is built from its PolicySpec, mimic/learn/policy.py, so the
+normaliser's settings are the learner's), and only what is known at episode ends (return,
+length, the env's episode metrics) and the reward terms' sums come back as Python objects.
+Workers are spawned (no forked torch/MuJoCo state).
+
+A slot's samples depend only on the run's seed, the slot's index and the policy: every
+forward has exactly FORWARD_ROWS rows (zero-padded), so a row's floating-point result does
+not depend on how many slots, or which, share the forward, and the slots may be spread over
+any number of processes. Seeding, per slot i of a run with seed s: the env's first reset
+takes a seed drawn from SeedSequence([s, i]), the exploration generator is
+default_rng([s, i]); an env whose state cannot be saved (mimic/learn/snapshot.py) starts a
+fresh episode every iteration k, seeded from [s, i, k].
+"""
+
+import json
+import math
+import multiprocessing as mp
+from typing import Any
+
+import numpy as np
+import torch
+
+from mimic.learn.env_factory import ActionScaling, make_env
+from mimic.learn.networks import GaussianPolicy
+from mimic.learn.policy import PolicySpec
+from mimic.learn.snapshot import SnapshotUnsupported, get_env_state, set_env_state
+
+# episode-level info keys an env reports at episode end (MimicLab's imitation envs)
+EPISODE_METRICS = ("dtw_cost", "pose_error")
+FORWARD_ROWS = 8
+_ALIGN = 64
+
+
+class SharedArrays:
+    """Named numpy arrays in one block of shared memory, to attach to in a worker process."""
+
+    def __init__(self, layout: dict[str, tuple[tuple[int, ...], str]], ctx=None):
+        self.layout = layout
+        self.offsets: dict[str, int] = {}
+        size = 0
+        for name, (shape, dtype) in layout.items():
+            self.offsets[name] = size
+            nbytes = int(np.prod(shape)) * np.dtype(dtype).itemsize
+            size += -(-nbytes // _ALIGN) * _ALIGN
+        self.raw = (ctx or mp.get_context("spawn")).RawArray("b", max(size, 1))
+        self.arrays = self._views()
+
+    def _views(self) -> dict[str, np.ndarray]:
+        buf = memoryview(self.raw).cast("B")
+        return {
+            name: np.frombuffer(
+                buf, dtype=dtype, count=int(np.prod(shape)), offset=self.offsets[name]
+            ).reshape(shape)
+            for name, (shape, dtype) in self.layout.items()
+        }
+
+    def __getstate__(self):  # pickled only to spawn a worker: the block travels as a handle
+        return {"layout": self.layout, "offsets": self.offsets, "raw": self.raw}
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self.arrays = self._views()
+
+
+def sample_layout(
+    num_envs: int, capacity: int, obs_dim: int, act_dim: int, extras: dict[str, int]
+) -> dict[str, tuple[tuple[int, ...], str]]:
+    """Per slot its current observation and its steps this iteration; per slot and step what
+    the step was and gave."""
+    n, t = num_envs, capacity
+    layout = {
+        "obs_now": ((n, obs_dim), "float32"),
+        "length": ((n,), "int64"),
+        "obs": ((n, t, obs_dim), "float32"),
+        "actions": ((n, t, act_dim), "float32"),
+        "stochastic": ((n, t), "bool"),
+        "log_probs": ((n, t), "float32"),
+        "rewards": ((n, t), "float64"),
+        "next_obs": ((n, t, obs_dim), "float32"),
+        "terminated": ((n, t), "bool"),
+        "episode_end": ((n, t), "bool"),
+    }
+    layout.update({f"extra/{k}": ((n, t, d), "float32") for k, d in extras.items()})
+    return layout
+
+
+def batched_means(policy: GaussianPolicy, obs: np.ndarray) -> np.ndarray:
+    """μ(s) of each row, in forwards of exactly FORWARD_ROWS rows (see the module doc)."""
+    n = len(obs)
+    x = np.zeros((-(-n // FORWARD_ROWS) * FORWARD_ROWS, obs.shape[1]), dtype=np.float32)
+    x[:n] = obs
+    chunks = [
+        policy.mean_action(torch.from_numpy(x[k : k + FORWARD_ROWS]))
+        for k in range(0, len(x), FORWARD_ROWS)
+    ]
+    return torch.cat(chunks)[:n].numpy().astype(np.float64)
+
+
+def _env_seed(entropy: list[int]) -> int:
+    return int(np.random.SeedSequence(entropy).generate_state(1)[0])
+
+
+class SlotGroup:
+    """Env slots [lo, hi) of a run, sampled into the shared arrays."""
+
+    def __init__(
+        self,
+        env_id: str,
+        kwargs: dict,
+        scaling: str,
+        seed: int,
+        lo: int,
+        hi: int,
+        arrays: dict[str, np.ndarray],
+        info_keys: list[str],
+    ):
+        self.seed, self.lo, self.hi = seed, lo, hi
+        self.a = arrays
+        self.info_keys = info_keys
+        self.envs = [make_env(env_id, kwargs) for _ in range(lo, hi)]
+        self.scaling = ActionScaling.for_space(self.envs[0].action_space, scaling)
+        self.rngs = [np.random.default_rng([seed, i]) for i in range(lo, hi)]
+        self.ep_return = [0.0] * (hi - lo)
+        self.ep_length = [0] * (hi - lo)
+        for j in range(hi - lo):
+            self._reset(j, seed=_env_seed([seed, lo + j]))
+        try:
+            get_env_state(self.envs[0])
+            self.persistent = True
+        except SnapshotUnsupported:
+            self.persistent = False
+
+    def _reset(self, j: int, seed: int | None = None) -> None:
+        obs, _ = self.envs[j].reset(seed=seed)
+        self.a["obs_now"][self.lo + j] = obs
+        self.ep_return[j], self.ep_length[j] = 0.0, 0
+
+    @torch.inference_mode()
+    def collect(
+        self,
+        policy: GaussianPolicy,
+        iteration: int,
+        rate: float,
+        steps: int,
+        finish_episodes: bool,
+        extra_cap: int,
+    ) -> dict[str, list]:
+        """One iteration: each slot steps `steps` times, or with finish_episodes on to its
+        episode's end (at most `extra_cap` more); a stop inside an episode is marked as an
+        episode end (bootstrapped like a truncation). Returns the per-slot summary."""
+        a, lo, n = self.a, self.lo, self.hi - self.lo
+        if not self.persistent:
+            for j in range(n):
+                self._reset(j, seed=_env_seed([self.seed, lo + j, iteration]))
+        summary: dict[str, list] = {
+            "returns": [[] for _ in range(n)],
+            "lengths": [[] for _ in range(n)],
+            "metrics": [{} for _ in range(n)],
+            "term_sums": [{} for _ in range(n)],
+            "term_counts": [{} for _ in range(n)],
+        }
+        std = policy.log_std.exp().numpy().astype(np.float64)
+        log_norm = -np.log(std).sum() - 0.5 * len(std) * math.log(2 * math.pi)
+        active, t = list(range(n)), 0
+        while active:
+            means = batched_means(policy, a["obs_now"][[lo + j for j in active]])
+            still = []
+            for row, j in enumerate(active):
+                i, rng = lo + j, self.rngs[j]
+                noise = rng.standard_normal(len(std))
+                stochastic = rng.random() < rate
+                action = means[row] + std * noise if stochastic else means[row]
+                a["obs"][i, t] = a["obs_now"][i]
+                a["actions"][i, t] = action
+                a["stochastic"][i, t] = stochastic
+                a["log_probs"][i, t] = log_norm - 0.5 * (noise @ noise) if stochastic else log_norm
+                ended = self._step(j, t, action, summary)
+                stop = t + 1 >= steps and (
+                    not finish_episodes or ended or t + 1 >= steps + extra_cap
+                )
+                if stop:
+                    a["episode_end"][i, t] = True  # ended here, or cut here
+                    a["length"][i] = t + 1
+                else:
+                    still.append(j)
+            active, t = still, t + 1
+        return summary
+
+    def _step(self, j: int, t: int, action: np.ndarray, summary: dict[str, list]) -> bool:
+        """Step slot j's env; write what it gave at column t; True if its episode ended."""
+        a, i, env = self.a, self.lo + j, self.envs[j]
+        next_obs, reward, terminated, truncated, info = env.step(self.scaling.to_env(action))
+        ended = bool(terminated or truncated)
+        a["next_obs"][i, t] = next_obs
+        a["rewards"][i, t] = reward
+        a["terminated"][i, t] = terminated
+        a["episode_end"][i, t] = ended
+        for k in self.info_keys:
+            a[f"extra/{k}"][i, t] = info[k]
+        sums, counts = summary["term_sums"][j], summary["term_counts"][j]
+        for k, v in info.items():
+            if k.startswith("reward_") and np.isscalar(v):
+                sums[k] = sums.get(k, 0.0) + float(v)
+                counts[k] = counts.get(k, 0) + 1
+        self.ep_return[j] += float(reward)
+        self.ep_length[j] += 1
+        if not ended:
+            a["obs_now"][i] = next_obs
+            return False
+        summary["returns"][j].append(self.ep_return[j])
+        summary["lengths"][j].append(self.ep_length[j])
+        for k in EPISODE_METRICS:
+            if k in info:
+                summary["metrics"][j].setdefault(k, []).append(float(info[k]))
+        self._reset(j)
+        return True
+
+    def states(self) -> list[dict[str, Any]]:
+        """Per slot what its next iteration depends on: the env's exact state, the current
+        observation, the running episode and the exploration generator."""
+        return [
+            {
+                "env": get_env_state(env) if self.persistent else {},
+                "rng": json.dumps(rng.bit_generator.state),
+                "obs": self.a["obs_now"][self.lo + j].copy(),
+                "ep_return": self.ep_return[j],
+                "ep_length": self.ep_length[j],
+            }
+            for j, (env, rng) in enumerate(zip(self.envs, self.rngs, strict=True))
+        ]
+
+    def restore(self, states: list[dict[str, Any]]) -> None:
+        for j, (env, state) in enumerate(zip(self.envs, states, strict=True)):
+            if self.persistent:
+                set_env_state(env, state["env"])
+            self.rngs[j].bit_generator.state = json.loads(state["rng"])
+            self.a["obs_now"][self.lo + j] = state["obs"]
+            self.ep_return[j] = float(state["ep_return"])
+            self.ep_length[j] = int(state["ep_length"])
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
+
+
+class LocalGroup:
+    """A slot group in the learner's process, acting with the learner's own policy."""
+
+    def __init__(self, *args):
+        self.group = SlotGroup(*args)
+        self._summary: dict[str, list] | None = None
+
+    def start_collect(self, policy: GaussianPolicy, args: tuple) -> None:
+        self._summary = self.group.collect(policy, *args)
+
+    def finish_collect(self) -> dict[str, list]:
+        return self._summary
+
+    def call(self, method: str, *args) -> Any:
+        return getattr(self.group, method)(*args)
+
+    def close(self) -> None:
+        self.group.close()
+
+
+def _worker_main(conn, spec: PolicySpec, group_args: tuple, shared: SharedArrays) -> None:
+    torch.set_num_threads(1)
+    try:
+        env_id, kwargs, scaling, seed, lo, hi, info_keys = group_args
+        group = SlotGroup(env_id, kwargs, scaling, seed, lo, hi, shared.arrays, info_keys)
+        policy = spec.build()
+    except Exception as e:  # reported to the learner, which raises it
+        conn.send(("error", f"{type(e).__name__}: {e}"))
+        return
+    conn.send(("ok", None))
+    while True:
+        method, args = conn.recv()
+        try:
+            if method == "collect":
+                weights, collect_args = args
+                policy.load_state_dict({k: torch.from_numpy(v) for k, v in weights.items()})
+                conn.send(("ok", group.collect(policy, *collect_args)))
+            elif method == "close":
+                group.close()
+                conn.send(("ok", None))
+                return
+            else:
+                conn.send(("ok", getattr(group, method)(*args)))
+        except Exception as e:
+            conn.send(("error", f"{type(e).__name__}: {e}"))
+
+
+class ProcessGroup:
+    """A slot group in a worker process, acting with a copy of the policy."""
+
+    def __init__(self, ctx, spec: PolicySpec, group_args: tuple, shared: SharedArrays):
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(
+            target=_worker_main, args=(child, spec, group_args, shared), daemon=True
+        )
+        self.proc.start()
+        child.close()
+
+    def _recv(self) -> Any:
+        try:
+            status, value = self.conn.recv()
+        except (EOFError, OSError):
+            raise RuntimeError(
+                f"rollout worker {self.proc.pid} exited (exit code {self.proc.exitcode})"
+            ) from None
+        if status != "ok":
+            raise RuntimeError(f"rollout worker failed: {value}")
+        return value
+
+    def ready(self) -> None:
+        self._recv()
+
+    def start_collect(self, policy: GaussianPolicy, args: tuple) -> None:
+        weights = {k: v.detach().cpu().numpy() for k, v in policy.state_dict().items()}
+        self.conn.send(("collect", (weights, args)))
+
+    def finish_collect(self) -> dict[str, list]:
+        return self._recv()
+
+    def call(self, method: str, *args) -> Any:
+        self.conn.send((method, args))
+        return self._recv()
+
+    def close(self) -> None:
+        try:
+            self.call("close")
+        except (RuntimeError, OSError):
+            pass
+        self.proc.join(timeout=5)
+        if self.proc.is_alive():
+            self.proc.kill()
+            self.proc.join()
