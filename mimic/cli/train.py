@@ -5,6 +5,7 @@ eval records, result.json; docs/run-directory.md) and shows a progress bar.
 """
 
 import argparse
+import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -102,11 +103,12 @@ def run_training(cfg, run_dir, quiet: bool = False) -> int:
     from mimic.jobs.context import EXIT_OK, EXIT_STOPPED
     from mimic.jobs.runner import run_job
 
-    done = len({r["step"] for r in run_dir.read_metrics()})
-    bar = tqdm(total=cfg.iterations, initial=done, unit="it", file=sys.stderr, disable=quiet)
+    bar = tqdm(file=sys.stderr, disable=quiet)
 
     def on_step(step: int, row: dict[str, float]) -> None:
-        bar.update(step + 1 - bar.n)
+        # the run's progress.json: the limit nearest to ending it (iterations, s or samples)
+        progress = json.loads((run_dir.path / "progress.json").read_text())
+        bar.total, bar.unit, bar.n = progress["total"], f" {progress['unit']}", progress["done"]
         post = {"samples/s": f"{row.get('samples_per_s', 0):.0f}"}
         if "episode_return" in row:
             post["return"] = f"{row['episode_return']:.2f}"

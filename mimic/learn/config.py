@@ -282,6 +282,12 @@ class TrainConfig(_Strict):
         le=366 * 86400,
         description="stop cleanly (checkpoint + result) after this much wall time",
     )
+    max_samples: int | None = Field(
+        None,
+        ge=1,
+        le=10**12,
+        description="stop cleanly (checkpoint + result) once this many samples are trained on",
+    )
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     torch_threads: int = Field(1, ge=1, le=256, description="torch threads of the learner process")
 

@@ -194,38 +194,58 @@ class Trainer:
             self.sampler.close()
 
 
+def binding_limit(
+    cfg: TrainConfig, iterations: int, samples: int, run_dir: RunDir
+) -> tuple[float, float, str]:
+    """(done, total, unit) of the limit nearest to ending the run: iterations, or the
+    wall-clock or sample budget where one is set and further along."""
+    limits = [(float(iterations), float(cfg.iterations), "iterations")]
+    if cfg.max_wall_time_s:
+        limits.append((round(run_dir.wall_time(), 1), cfg.max_wall_time_s, "s"))
+    if cfg.max_samples:
+        limits.append((float(samples), float(cfg.max_samples), "samples"))
+    return max(limits, key=lambda limit: limit[0] / limit[1])
+
+
+def budget_spent(cfg: TrainConfig, samples: int, run_dir: RunDir) -> str | None:
+    """The name of the budget that ends the run now, if one does."""
+    if cfg.max_wall_time_s and run_dir.wall_time() >= cfg.max_wall_time_s:
+        return "max_wall_time_s"
+    if cfg.max_samples and samples >= cfg.max_samples:
+        return "max_samples"
+    return None
+
+
 def train(
     cfg: TrainConfig,
     run_dir: RunDir,
     should_stop: Callable[[], bool] = lambda: False,
     on_iteration: Callable[[int, dict[str, float]], None] | None = None,
 ) -> dict[str, Any]:
-    """Run (or resume, if the run dir has a checkpoint) to cfg.iterations; the result dict.
-    Raises TrainingStopped after checkpointing when `should_stop()` turns true."""
+    """Run (or resume, if the run dir has a checkpoint) to cfg.iterations, or until the
+    wall-clock or sample budget is spent; the result dict. Raises TrainingStopped after
+    checkpointing when `should_stop()` turns true."""
     run_dir.path.mkdir(parents=True, exist_ok=True)
     trainer = Trainer(cfg, run_dir)
     try:
         latest = run_dir.latest_checkpoint()
         if latest is not None:
             trainer.restore(latest)
-        stopped_by = None
-        while trainer.iteration + 1 < cfg.iterations:
+        stopped_by = budget_spent(cfg, trainer.samples, run_dir)  # a resumed, finished run
+        while not stopped_by and trainer.iteration + 1 < cfg.iterations:
             row = trainer.step()
             run_dir.log_metrics(trainer.iteration, row)
-            run_dir.progress(trainer.iteration + 1, cfg.iterations, "iterations")
+            run_dir.progress(*binding_limit(cfg, trainer.iteration + 1, trainer.samples, run_dir))
             if on_iteration:
                 on_iteration(trainer.iteration, row)
             last = trainer.iteration + 1 == cfg.iterations
             if cfg.eval_every and (trainer.iteration + 1) % cfg.eval_every == 0 and not last:
                 trainer.evaluate(f"iter_{trainer.iteration:08d}")
-            if (trainer.iteration + 1) % cfg.checkpoint_every == 0 or last:
+            stopped_by = budget_spent(cfg, trainer.samples, run_dir)
+            if (trainer.iteration + 1) % cfg.checkpoint_every == 0 or last or stopped_by:
                 trainer.save()
             if should_stop():
                 raise TrainingStopped(str(trainer.save()))
-            if cfg.max_wall_time_s and run_dir.wall_time() >= cfg.max_wall_time_s:
-                trainer.save()
-                stopped_by = "max_wall_time_s"
-                break
         final = trainer.evaluate("final") if cfg.eval_episodes else {}
         latest = run_dir.latest_checkpoint()
         rows = run_dir.read_metrics()
