@@ -3,9 +3,9 @@
 import argparse
 import sys
 
-from mimic.cli import bc, dataset, dynamics, evaluate, job, milo, motion, train
+from mimic.cli import bc, dataset, dynamics, evaluate, job, milo, motion, play, policy, train
 
-COMMAND_GROUPS = [motion, job, train, evaluate, dataset, dynamics, milo, bc]
+COMMAND_GROUPS = [motion, job, train, evaluate, policy, play, dataset, dynamics, milo, bc]
 
 
 def build_parser() -> argparse.ArgumentParser:

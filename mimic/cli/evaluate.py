@@ -1,4 +1,4 @@
-"""`mimic eval RUN_DIR|CHECKPOINT --episodes K [--json] [--video OUT.mp4]`."""
+"""`mimic eval RUN_DIR|CHECKPOINT|POLICY.pt --episodes K [--json] [--video OUT.mp4]`."""
 
 import argparse
 import json
@@ -6,7 +6,7 @@ import json
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("eval", help="evaluate a trained policy deterministically")
-    p.add_argument("source", help="a training run directory or a checkpoint file")
+    p.add_argument("source", help="a training run directory, a checkpoint or a shipped policy")
     p.add_argument("--episodes", type=int, default=8)
     p.add_argument("--seed", type=int, default=12345)
     p.add_argument("--json", action="store_true", help="print the evaluation record as JSON")

@@ -4,6 +4,8 @@ Per episode: return and length, and where the env reports them in `info` (MimicL
 imitation envs do), the metrics of docs/deepmimic-reference.md §11 — the DTW cost between the
 simulated and the reference joint positions, and the mean per-step pose error. Optionally the
 first episode is rendered to an MP4 with a PNG poster (its frame at 1 s) beside it.
+`play_policy` renders episodes one after another to an MP4 of a given length, MimicLab's
+humanoids with their reference motion as a ghost.
 """
 
 import json
@@ -80,6 +82,57 @@ def evaluate_policy(
         record["video"] = str(video)
         record["poster"] = str(Path(video).with_suffix(".png"))
     return record
+
+
+@torch.no_grad()
+def play_policy(
+    policy: GaussianPolicy,
+    env_id: str,
+    kwargs: dict,
+    out: str | os.PathLike,
+    seconds: float = 20.0,
+    seed: int = 12345,
+    scaling: str = "box",
+    ghost: bool = True,
+    size: tuple[int, int] = (480, 480),
+) -> dict[str, Any]:
+    """The deterministic policy for `seconds` of video (a new episode after each end) to an
+    MP4 with a PNG poster of its frame at 1 s; the lengths of the episodes shown."""
+    render: dict[str, Any] = {"render_mode": "rgb_array"}
+    if env_id.startswith("mimic/"):  # MimicLab's humanoids draw the reference as a ghost
+        render.update(render_ghost=ghost, render_width=size[0], render_height=size[1])
+    env = make_env(env_id, kwargs, **render)
+    action_map = ActionScaling.for_space(env.action_space, scaling)
+    frames = max(1, round(seconds * _control_hz(env)))
+    lengths: list[int] = []
+    writer = None
+    try:
+        while writer is None or writer.frames < frames:
+            obs, _ = env.reset(seed=seed + len(lengths))
+            length, done = 0, False
+            while not done and (writer is None or writer.frames < frames):
+                a = policy.mean_action(torch.as_tensor(obs, dtype=torch.float32)[None])[0]
+                obs, _, terminated, truncated, _ = env.step(
+                    action_map.to_env(a.numpy().astype(np.float64))
+                )
+                length += 1
+                done = terminated or truncated
+                writer = _write_frame(writer, env, out)
+                if writer.frames == min(round(_control_hz(env)), frames):  # the frame at 1 s
+                    imageio.imwrite(Path(out).with_suffix(".png"), writer.last)
+            lengths.append(length)
+    finally:
+        if writer is not None:
+            writer.close()
+        env.close()
+    return {
+        "video": str(out),
+        "poster": str(Path(out).with_suffix(".png")),
+        "frames": writer.frames,
+        "seconds": writer.frames / _control_hz(env),
+        "episode_lengths": lengths,
+        "ghost": ghost and env_id.startswith("mimic/"),
+    }
 
 
 def _control_hz(env) -> float:

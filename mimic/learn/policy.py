@@ -7,7 +7,10 @@ limit, the action bounds — so the learner, every rollout worker, evaluation, a
 shipped policy file build the same module; the weights and the normaliser's statistics and
 settings travel in its state_dict (the normaliser keeps its floor and limit as buffers).
 
-`load_policy` reads a training run directory (its latest checkpoint) or a checkpoint.
+`load_policy` reads a training run directory (its latest checkpoint), a training checkpoint,
+or a shipped policy file (written by mimic/learn/shipped.py): a dict of the format tag, the
+spec, the training config as JSON and the policy's state_dict, loaded with
+torch.load(weights_only=True) — no pickled code.
 """
 
 import os
@@ -99,18 +102,21 @@ def spec_for_run(cfg: TrainConfig) -> tuple[PolicySpec, ActionScaling]:
     return PolicySpec.from_config(cfg.policy, obs_dim, act_dim, scaling), scaling
 
 
+POLICY_FORMAT = "mimiclab-policy"
+POLICY_VERSION = 1
+
+
 def load_policy(source: str | os.PathLike) -> tuple[TrainConfig, GaussianPolicy, Path]:
     """(TrainConfig, policy with its trained weights in eval mode, file path) from a run
-    directory or a training checkpoint."""
+    directory, a training checkpoint or a shipped policy file."""
     from mimic.learn.checkpoint import CheckpointError, load_checkpoint
 
-    path = _resolve(source)
-    state = load_checkpoint(path)
-    if state.get("kind") != "train" or "policy" not in state.get("networks", {}):
-        raise CheckpointError(f"{path}: a checkpoint without a trained policy")
-    cfg = TrainConfig.model_validate(state["config"])
-    spec, _ = spec_for_run(cfg)
-    weights = state["networks"]["policy"]
+    path = resolve_source(source)
+    shipped = _read_policy_file(path)
+    if shipped is not None:
+        cfg, spec, weights = shipped
+    else:
+        cfg, spec, weights = policy_of_checkpoint(load_checkpoint(path), path)
     policy = spec.build()
     try:
         policy.load_state_dict(weights)
@@ -120,7 +126,45 @@ def load_policy(source: str | os.PathLike) -> tuple[TrainConfig, GaussianPolicy,
     return cfg, policy, path
 
 
-def _resolve(source: str | os.PathLike) -> Path:
+def policy_of_checkpoint(state: dict[str, Any], path: Path):
+    """(TrainConfig, PolicySpec, policy state_dict) of a loaded training checkpoint."""
+    from mimic.learn.checkpoint import CheckpointError
+
+    if state.get("kind") != "train" or "policy" not in state.get("networks", {}):
+        raise CheckpointError(f"{path}: a checkpoint without a trained policy")
+    cfg = TrainConfig.model_validate(state["config"])
+    spec, _ = spec_for_run(cfg)
+    return cfg, spec, state["networks"]["policy"]
+
+
+def _read_policy_file(path: Path):
+    """(TrainConfig, PolicySpec, state_dict) of a shipped policy file; None for any other."""
+    import json
+
+    import torch
+
+    from mimic.learn.checkpoint import CheckpointError
+
+    try:  # mmap: a training checkpoint is not read in full just to see its tag
+        doc = torch.load(path, map_location="cpu", weights_only=True, mmap=True)
+    except Exception:  # not a torch zip file: load_checkpoint says what it is
+        return None
+    if not isinstance(doc, dict) or doc.get("format") != POLICY_FORMAT:
+        return None
+    if doc.get("version") != POLICY_VERSION:
+        raise CheckpointError(
+            f"{path}: policy file format version {doc.get('version')}, this build reads "
+            f"{POLICY_VERSION}"
+        )
+    try:
+        cfg = TrainConfig.model_validate(json.loads(doc["config"]))
+        spec = PolicySpec.from_dict(doc["spec"])
+        return cfg, spec, doc["state_dict"]
+    except (KeyError, ValueError) as e:
+        raise CheckpointError(f"{path}: a damaged policy file ({e})") from None
+
+
+def resolve_source(source: str | os.PathLike) -> Path:
     """A run directory (its latest checkpoint) or a file."""
     from mimic.jobs.rundir import RunDir
 

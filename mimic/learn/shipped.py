@@ -1,0 +1,89 @@
+"""Shipped policies: a trained policy as a small file, with a JSON sidecar readable without torch.
+
+`export_policy(source, out)` writes, from a training run directory or checkpoint:
+
+* OUT.pt — the policy network and its observation normaliser only (no optimiser, no value
+  function, no env states): {"format": "mimiclab-policy", "version": 1, "spec": the
+  PolicySpec fields, "config": the run's TrainConfig as JSON text, "state_dict": tensors},
+  loadable with torch.load(weights_only=True) and by mimic.learn.policy.load_policy;
+* OUT.json — what the service lists (GET /api/policies) without importing torch:
+  {"format", "version", "name", "env": {"id", "kwargs", "action_scaling"}, "obs_dim",
+  "act_dim", "policy": the policy config, "seed", "iterations", "samples", "wall_time_s",
+  "source", "file_bytes", "sha256", "evaluation": {"episodes", "seed", "return", "length",
+  "terminated", "pose_error", "dtw_cost": {mean, std, min, max}} or null, "config"}.
+"""
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from mimic.atomic import save_atomic, write_atomic
+from mimic.learn.checkpoint import load_checkpoint
+from mimic.learn.evaluate import evaluate_policy
+from mimic.learn.policy import (
+    POLICY_FORMAT,
+    POLICY_VERSION,
+    load_policy,
+    policy_of_checkpoint,
+    resolve_source,
+)
+
+
+def export_policy(
+    source: str | os.PathLike,
+    out: str | os.PathLike,
+    eval_episodes: int = 16,
+    eval_seed: int = 12345,
+) -> dict[str, Any]:
+    """Write OUT (.pt) and its .json sidecar; returns the sidecar. `eval_episodes`
+    deterministic episodes of the env's own settings go into it (0: none)."""
+    out = Path(out)
+    if out.suffix != ".pt":
+        raise ValueError(f"{out}: a shipped policy file is named NAME.pt")
+    path = resolve_source(source)
+    state = load_checkpoint(path)
+    cfg, spec, weights = policy_of_checkpoint(state, path)
+    doc = {
+        "format": POLICY_FORMAT,
+        "version": POLICY_VERSION,
+        "spec": spec.to_dict(),
+        "config": json.dumps(cfg.model_dump(mode="json")),
+        "state_dict": {k: v.detach().cpu().clone() for k, v in weights.items()},
+    }
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_atomic(out, lambda tmp: torch.save(doc, tmp))
+    evaluation = None
+    if eval_episodes:
+        _, policy, _ = load_policy(out)  # what a user of the file gets
+        record = evaluate_policy(
+            policy, cfg.env.id, cfg.env.kwargs, eval_episodes, eval_seed,
+            scaling=cfg.env.action_scaling,
+        )  # fmt: skip
+        evaluation = {"episodes": eval_episodes, "seed": eval_seed}
+        evaluation.update({k: v for k, v in record.items() if isinstance(v, dict)})
+    raw = out.read_bytes()
+    policy_cfg = cfg.policy.model_dump(mode="json")
+    sidecar = {
+        "format": POLICY_FORMAT,
+        "version": POLICY_VERSION,
+        "name": out.stem,
+        "env": cfg.env.model_dump(mode="json"),
+        "obs_dim": spec.obs_dim,
+        "act_dim": spec.act_dim,
+        "policy": policy_cfg,
+        "seed": cfg.seed,
+        "iterations": int(state["iteration"]) + 1,
+        "samples": int(state["samples"]),
+        "wall_time_s": round(float(state["wall_time"]), 1),
+        "source": str(path),
+        "file_bytes": len(raw),
+        "sha256": hashlib.sha256(raw).hexdigest(),
+        "evaluation": evaluation,
+        "config": cfg.model_dump(mode="json"),
+    }
+    write_atomic(out.with_suffix(".json"), json.dumps(sidecar, indent=2) + "\n")
+    return sidecar
