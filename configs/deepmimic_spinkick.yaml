@@ -1,0 +1,38 @@
+# DeepMimic: PPO on the imitate env, spinkick clip (the thesis' motion), 10 s episodes.
+# The recipe of deepmimic_walk.yaml, which won the walk recipe study (README "Learning
+# results"); no wall-clock limit (resume with `mimic train --resume DIR`).
+env:
+  id: mimic/HumanoidImitate-v0
+  kwargs: {motion: spinkick, horizon: 10.0}
+  action_scaling: none
+algo:
+  name: ppo
+  gamma: 0.95
+  lam: 0.95
+  clip_ratio: 0.2
+  epochs: 1
+  minibatch_size: 256
+  actor_lr: 2.0e-5
+  critic_lr: 1.0e-3
+  actor_weight_decay: 5.0e-4
+  advantage_clip: 4.0
+  bound_loss_weight: 10.0
+  reward_range: [0.0, 1.0]
+policy:
+  hidden: [1024, 512]
+  value_hidden: [1024, 512]
+  activation: relu
+  init_std: 0.05
+  learn_std: false
+  init_output_scale: 0.01
+rollout:
+  samples_per_iter: 4096
+  num_envs: 8
+  num_workers: 0
+  finish_episodes: true
+  exploration: {rate_begin: 1.0, rate_end: 0.2, anneal_samples: 64.0e+6}
+iterations: 100000
+checkpoint_every: 25
+eval_every: 100
+eval_episodes: 4
+seed: 0
