@@ -10,6 +10,7 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
+from mimic.jobs.play import PlayConfig
 from mimic.jobs.render import RenderConfig
 from mimic.jobs.synthetic import SyntheticConfig
 from mimic.learn.config import EvaluateConfig, TrainConfig
@@ -34,6 +35,12 @@ _KINDS = [
         "Kinematic playback of a motion clip to an MP4",
         RenderConfig,
         "mimic.jobs.render:run",
+    ),
+    JobKind(
+        "play",
+        "A trained or shipped policy acting deterministically, to an MP4 with the reference ghost",
+        PlayConfig,
+        "mimic.jobs.play:run",
     ),
     JobKind(
         "synthetic",

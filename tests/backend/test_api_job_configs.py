@@ -105,12 +105,14 @@ def test_shipped_policies_are_listed_and_named_by_reference(service, policies):
     # a clone re-validates the resolved path: a shipped policy is not a forbidden server path
     clone = service.post(f"/api/jobs/{job['id']}/clone", {})
     assert clone.status_code == 201, clone.text
+    play = submit(service, "play", {"source": "policy:walk", "seconds": 2})
+    assert play.status_code == 201 and play.json()["config"]["source"] == job["config"]["source"]
     r = submit(service, "evaluate", {"source": "policy:nosuch"})
     assert r.status_code == 422
     (err,) = r.json()["detail"]
     assert err["loc"] == ["body", "config", "source"]
     assert err["msg"] == "no shipped policy 'nosuch'; shipped: bare, broken, walk"
-    assert count_jobs(service) == 2
+    assert count_jobs(service) == 3
 
 
 def test_production_mode_refuses_bare_names_of_files_and_unusable_paths(
