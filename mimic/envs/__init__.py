@@ -2,7 +2,7 @@
 registers them; make one with `gymnasium.make(ID, motion=NAME_OR_PATH, **options)`.
 
 - mimic/HumanoidImitate-v0      DeepMimic tracking reward (HumanoidImitateEnv)
-- mimic/HumanoidAMP-v0          AMP style reward from a discriminator (HumanoidAMPEnv)
+- mimic/HumanoidAMP-v0          AMP on one clip: amp_obs and expert transitions (HumanoidAMPEnv)
 - mimic/HumanoidHeadingAMP-v0   AMP + target heading and speed (HumanoidHeadingAMPEnv)
 - mimic/SimEnv-v0               a learned dynamics ensemble in place of MuJoCo (mimic.offline)
 
