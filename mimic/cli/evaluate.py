@@ -35,7 +35,7 @@ def _eval(args: argparse.Namespace) -> int:
     record = evaluate_policy(
         policy,
         cfg.env.id,
-        cfg.env.kwargs,
+        cfg.env.kwargs.for_evaluation(),
         args.episodes,
         args.seed,
         args.video,

@@ -35,7 +35,7 @@ def _play(args: argparse.Namespace) -> int:
     except (FileNotFoundError, CheckpointError) as e:
         raise CommandError(str(e)) from None
     record = play_policy(
-        policy, cfg.env.id, cfg.env.kwargs, args.out, args.seconds, args.seed,
+        policy, cfg.env.id, cfg.env.kwargs.for_evaluation(), args.out, args.seconds, args.seed,
         cfg.env.action_scaling, not args.no_ghost, tuple(args.size),
     )  # fmt: skip
     lengths = ", ".join(str(n) for n in record["episode_lengths"])

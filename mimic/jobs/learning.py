@@ -33,7 +33,7 @@ def run_evaluate(config: EvaluateConfig, ctx: JobContext) -> dict[str, Any]:
     record = evaluate_policy(
         policy,
         cfg.env.id,
-        cfg.env.kwargs,
+        cfg.env.kwargs.for_evaluation(),
         config.episodes,
         config.seed,
         video,

@@ -44,7 +44,7 @@ def run(config: PlayConfig, ctx) -> dict:
     record = play_policy(
         policy,
         cfg.env.id,
-        cfg.env.kwargs,
+        cfg.env.kwargs.for_evaluation(),
         ctx.run_dir.clips / f"{config.name}.mp4",
         config.seconds,
         config.seed,

@@ -10,7 +10,7 @@ as "module:Env" unless the operator listed exactly that string.
 
 import math
 import os
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
@@ -85,6 +85,10 @@ class EnvOptions(_Strict):
     def gym_kwargs(self) -> dict[str, Any]:
         return self.model_dump()
 
+    def for_evaluation(self) -> "EnvOptions":
+        """The options evaluation uses: the same, except training-only settings at defaults."""
+        return self
+
 
 class HumanoidOptions(EnvOptions):
     """Options every humanoid env takes (mimic/envs/base.py, mimic/envs/README.md)."""
@@ -106,6 +110,14 @@ class HumanoidOptions(EnvOptions):
     pose_termination: float | None = Field(
         None, gt=0, le=100, description="end the episode once a step's pose error exceeds this"
     )
+
+    # settings a recipe may change to shape training (shorter episodes, early termination);
+    # evaluation runs with the env's defaults for them, so a policy passes by imitating
+    TRAINING_ONLY: ClassVar[tuple[str, ...]] = ("horizon", "pose_termination")
+
+    def for_evaluation(self) -> "HumanoidOptions":
+        fields = type(self).model_fields
+        return self.model_copy(update={k: fields[k].default for k in self.TRAINING_ONLY})
 
     @field_validator("motion")
     @classmethod

@@ -60,7 +60,7 @@ def export_policy(
     if eval_episodes:
         _, policy, _ = load_policy(out)  # what a user of the file gets
         record = evaluate_policy(
-            policy, cfg.env.id, cfg.env.kwargs, eval_episodes, eval_seed,
+            policy, cfg.env.id, cfg.env.kwargs.for_evaluation(), eval_episodes, eval_seed,
             scaling=cfg.env.action_scaling,
         )  # fmt: skip
         evaluation = {"episodes": eval_episodes, "seed": eval_seed}

@@ -180,7 +180,7 @@ class Trainer:
         record = evaluate_policy(
             self.actor,
             self.cfg.env.id,
-            self.cfg.env.kwargs,
+            self.cfg.env.kwargs.for_evaluation(),
             self.cfg.eval_episodes,
             scaling=self.cfg.env.action_scaling,
             seed=self.cfg.seed + 1_000_003,

@@ -46,3 +46,22 @@ def test_value_scale_makes_the_network_learn_the_scaled_target():
     with torch.no_grad():
         raw = value(obs).numpy()
     assert abs(raw.mean() - 1.0) < 0.1  # the network holds V / c, not V = 20
+
+
+def test_evaluation_runs_training_only_settings_at_the_env_defaults():
+    from mimic.learn.config import TrainConfig
+
+    cfg = TrainConfig.model_validate(
+        {
+            "env": {
+                "id": "mimic/HumanoidImitate-v0",
+                "kwargs": {"motion": "walk", "horizon": 10.0, "pose_termination": 0.25,
+                           "reset_options": {"state_noise": 0.01}},
+            },
+            "algo": {"name": "ppo"},
+        }
+    )
+    ev = cfg.env.kwargs.for_evaluation()
+    assert (ev.horizon, ev.pose_termination) == (20.0, None)
+    assert ev.motion == "walk" and ev.reset_options == cfg.env.kwargs.reset_options
+    assert cfg.env.kwargs.horizon == 10.0  # the training options are left as they were
