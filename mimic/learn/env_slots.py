@@ -35,7 +35,7 @@ from mimic.learn.snapshot import SnapshotUnsupported, get_env_state, set_env_sta
 
 # episode-level info keys an env reports at episode end (MimicLab's imitation envs)
 EPISODE_METRICS = ("dtw_cost", "pose_error")
-FORWARD_ROWS = 8
+FORWARD_ROWS = 16  # a 16-row forward of the 1024-512 net costs ~1.2x an 8-row one (CPU)
 _ALIGN = 64
 
 
@@ -168,36 +168,41 @@ class SlotGroup:
             "term_counts": [{} for _ in range(n)],
         }
         std = policy.log_std.exp().numpy().astype(np.float64)
-        log_norm = -np.log(std).sum() - 0.5 * len(std) * math.log(2 * math.pi)
+        dim = len(std)
+        log_norm = -np.log(std).sum() - 0.5 * dim * math.log(2 * math.pi)
         active, t = list(range(n)), 0
         while active:
-            means = batched_means(policy, a["obs_now"][[lo + j for j in active]])
+            rows = np.asarray(active) + lo
+            obs = a["obs_now"][rows]
+            means = batched_means(policy, obs)
+            noise = np.empty((len(active), dim))
+            stochastic = np.empty(len(active), dtype=bool)
+            for r, j in enumerate(active):  # each slot's own draws, in a fixed order
+                rng = self.rngs[j]
+                noise[r] = rng.standard_normal(dim)
+                stochastic[r] = rng.random() < rate
+            actions = np.where(stochastic[:, None], means + std * noise, means)
+            a["obs"][rows, t] = obs
+            a["actions"][rows, t] = actions
+            a["stochastic"][rows, t] = stochastic
+            a["log_probs"][rows, t] = log_norm - 0.5 * (noise**2).sum(1) * stochastic
+            env_actions = self.scaling.to_env(actions)
             still = []
-            for row, j in enumerate(active):
-                i, rng = lo + j, self.rngs[j]
-                noise = rng.standard_normal(len(std))
-                stochastic = rng.random() < rate
-                action = means[row] + std * noise if stochastic else means[row]
-                a["obs"][i, t] = a["obs_now"][i]
-                a["actions"][i, t] = action
-                a["stochastic"][i, t] = stochastic
-                a["log_probs"][i, t] = log_norm - 0.5 * (noise @ noise) if stochastic else log_norm
-                ended = self._step(j, t, action, summary)
-                stop = t + 1 >= steps and (
-                    not finish_episodes or ended or t + 1 >= steps + extra_cap
-                )
-                if stop:
-                    a["episode_end"][i, t] = True  # ended here, or cut here
-                    a["length"][i] = t + 1
+            for r, j in enumerate(active):
+                ended = self._step(j, t, env_actions[r], summary)
+                if t + 1 >= steps and (not finish_episodes or ended or t + 1 >= steps + extra_cap):
+                    a["episode_end"][lo + j, t] = True  # ended here, or cut here
+                    a["length"][lo + j] = t + 1
                 else:
                     still.append(j)
             active, t = still, t + 1
         return summary
 
     def _step(self, j: int, t: int, action: np.ndarray, summary: dict[str, list]) -> bool:
-        """Step slot j's env; write what it gave at column t; True if its episode ended."""
+        """Step slot j's env with `action` (in the env's units); write what it gave at column
+        t; True if its episode ended."""
         a, i, env = self.a, self.lo + j, self.envs[j]
-        next_obs, reward, terminated, truncated, info = env.step(self.scaling.to_env(action))
+        next_obs, reward, terminated, truncated, info = env.step(action)
         ended = bool(terminated or truncated)
         a["next_obs"][i, t] = next_obs
         a["rewards"][i, t] = reward
