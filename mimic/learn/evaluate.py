@@ -3,7 +3,9 @@
 Per episode: return and length, and where the env reports them in `info` (MimicLab's
 imitation envs do), the metrics of docs/deepmimic-reference.md §11 — the DTW cost between the
 simulated and the reference joint positions, and the mean per-step pose error. Optionally the
-first episode is rendered to an MP4 with a PNG poster (its frame at 1 s) beside it.
+first episode is rendered to an MP4 with a PNG poster (its frame at 1 s) beside it, and
+on MimicLab's humanoids its first frames' joint positions, simulated and reference, can be
+kept in the record ("trajectory": fps, parents, frames, reference) for the dashboard.
 `play_policy` renders episodes one after another to an MP4 of a given length, MimicLab's
 humanoids with their reference motion as a ghost.
 """
@@ -44,18 +46,23 @@ def evaluate_policy(
     video: str | os.PathLike | None = None,
     video_seconds: float = 10.0,
     scaling: str = "box",
+    trajectory_frames: int = 0,
 ) -> dict[str, Any]:
     render = {"render_mode": "rgb_array"} if video else {}
     env = make_env(env_id, kwargs, **render)
     action_map = ActionScaling.for_space(env.action_space, scaling)
     per_episode: list[dict[str, float]] = []
     writer = None
+    track = trajectory_frames > 0 and hasattr(env.unwrapped, "simulated_state")
+    frames: dict[str, list] = {"frames": [], "reference": []}
     try:
         for ep in range(episodes):
             obs, _ = env.reset(seed=seed + ep)
             total, length, done = 0.0, 0, False
             info: dict[str, Any] = {}
             while not done:
+                if track and ep == 0 and length < trajectory_frames:
+                    _record_joints(env.unwrapped, frames)
                 a = policy.mean_action(torch.as_tensor(obs, dtype=torch.float32)[None])[0]
                 obs, reward, terminated, truncated, info = env.step(
                     action_map.to_env(a.numpy().astype(np.float64))
@@ -81,7 +88,20 @@ def evaluate_policy(
     if video:
         record["video"] = str(video)
         record["poster"] = str(Path(video).with_suffix(".png"))
+    if track:  # what the dashboard replays in 3D beside the reference
+        skeleton = env.unwrapped.motion.skeleton
+        record["trajectory"] = {
+            "fps": _control_hz(env),
+            "parents": [j.parent for j in skeleton.joints],
+            **frames,
+        }
     return record
+
+
+def _record_joints(env, frames: dict[str, list]) -> None:
+    """The simulated and the reference joint positions now (clip frame, y up, mm)."""
+    frames["frames"].append(np.round(env.simulated_state().joint_pos, 3).tolist())
+    frames["reference"].append(np.round(env.reference_state().joint_pos, 3).tolist())
 
 
 @torch.no_grad()

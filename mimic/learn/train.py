@@ -184,6 +184,7 @@ class Trainer:
             self.cfg.eval_episodes,
             scaling=self.cfg.env.action_scaling,
             seed=self.cfg.seed + 1_000_003,
+            trajectory_frames=600,  # 20 s at 30 Hz
         )
         record.update(iteration=self.iteration, samples=self.samples)
         write_eval_record(self.run_dir, name, record)
@@ -257,7 +258,9 @@ def train(
             "stopped_by": stopped_by,
             "checkpoint": latest.name if latest else None,
             "last_episode_return": returns[-1] if returns else None,
-            "eval": {k: v for k, v in final.items() if not isinstance(v, list)},
+            "eval": {
+                k: v for k, v in final.items() if not isinstance(v, list) and k != "trajectory"
+            },
         }
     finally:
         trainer.close()

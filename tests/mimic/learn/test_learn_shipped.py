@@ -5,6 +5,7 @@ from pathlib import Path
 
 import imageio.v3 as iio
 import imageio_ffmpeg
+import numpy as np
 import pytest
 import torch
 
@@ -12,6 +13,7 @@ from mimic.cli import main
 from mimic.jobs.rundir import RunDir
 from mimic.learn.checkpoint import CheckpointError
 from mimic.learn.config import TrainConfig
+from mimic.learn.evaluate import evaluate_policy
 from mimic.learn.policy import load_policy
 from mimic.learn.train import train
 
@@ -96,3 +98,17 @@ def test_bad_input_is_refused_with_the_reason(exported, tmp_path, capsys):
     assert main(["policy", "export", str(tmp_path / "none"), "-o", str(tmp_path / "p.pt")]) == 2
     assert "neither a run directory nor a checkpoint file" in capsys.readouterr().err
     assert not (tmp_path / "p.pt").exists()
+
+
+def test_an_evaluation_can_keep_the_joint_trajectory_for_the_dashboard(exported):
+    _, out = exported
+    cfg, policy, _ = load_policy(out)
+    record = evaluate_policy(
+        policy, cfg.env.id, cfg.env.kwargs, 2, seed=3, scaling="none", trajectory_frames=5
+    )
+    traj = record["trajectory"]
+    assert traj["fps"] == 30.0 and len(traj["parents"]) == 15 and traj["parents"][0] == -1
+    assert np.asarray(traj["frames"]).shape == (5, 15, 3)  # the first episode's first frames
+    assert np.asarray(traj["reference"]).shape == (5, 15, 3)
+    assert 0.5 < traj["frames"][0][0][1] < 1.2  # y up: the root at hip height
+    assert "trajectory" not in evaluate_policy(policy, cfg.env.id, cfg.env.kwargs, 1, seed=3)
