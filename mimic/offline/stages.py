@@ -12,6 +12,9 @@ by `job:ID`:
               eval/replay.json (Fig. 6.7)
     milo      checkpoints (policy, value, discriminator), metrics (Fig. 6.8, 6.9)
     bc        checkpoints (a `train` checkpoint of the cloned policy), metrics (Fig. 6.5)
+
+dynamics, milo and bc resume from their last checkpoint after a stop (SIGTERM); a stopped
+dataset stage keeps nothing and collects afresh when run again.
 """
 
 from typing import Any
