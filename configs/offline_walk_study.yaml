@@ -5,8 +5,8 @@
 #     --set max_wall_time_s=2700 --set checkpoint_every=12 --set eval_every=0
 # then: mimic milo study configs/offline_walk_study.yaml --out out/offline/walk_study
 # Smaller than the thesis (docs/offline/README.md) to fit the budget: 5 s horizon (thesis
-# 10 s), 8 k transitions (1 M), an ensemble of 4 × 256 units trained 40 epochs (4 × 512, 500 epochs),
-# 30 MILO iterations; bands are quantiles of the measured checkpoints' mean DTW cost.
+# 10 s), 8 k transitions (1 M), an ensemble of 4 × 256 units trained 40 epochs (4 × 512,
+# 500 epochs), 30 MILO iterations; bands are quantiles of the measured checkpoints' mean DTW cost.
 stages:
   - name: d1
     kind: dataset
