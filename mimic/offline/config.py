@@ -48,7 +48,7 @@ class DatasetConfig(_Strict):
     transitions: int = Field(1_000_000, ge=1, description="target size (thesis: 1 M)")
     eval_episodes: int = Field(8, ge=1, description="K episodes per checkpoint for its statistics")
     horizon: float | None = Field(
-        None, gt=0, description="episode horizon in s (thesis: 10 s); None keeps the run's"
+        None, gt=0, description="episode horizon in s (thesis: 10 s); None: the env's default"
     )
     stochastic: bool = Field(True, description="behaviour policies sample their actions")
     histogram_bins: int = Field(20, ge=2, le=200)

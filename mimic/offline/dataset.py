@@ -209,7 +209,9 @@ def build_dataset(
                 continue
             train_cfg, policy, _ = load_policy(path)
             spec = train_cfg.env.model_dump(mode="json")  # {"id", "kwargs", "action_scaling"}
-            kwargs = spec["kwargs"]
+            # measured like an evaluation: training-only settings (horizon, pose_termination)
+            # at the env's defaults, so a training shortcut does not shape the dataset
+            kwargs = spec["kwargs"] = train_cfg.env.kwargs.for_evaluation().model_dump(mode="json")
             if cfg.horizon is not None:
                 kwargs["horizon"] = cfg.horizon
             if env_spec is None:

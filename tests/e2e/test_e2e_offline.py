@@ -67,7 +67,8 @@ def test_stages_chain_by_job_id_and_refuse_bad_references(served, tmp_path):
     assert loc == ["body", "config", "iterations"]
 
     dataset = served.submit("dataset", {"behaviour": f"job:{train}", "iterations": [1, 2],
-                                        "transitions": 80, "eval_episodes": 1})  # fmt: skip
+                                        "transitions": 80, "eval_episodes": 1,
+                                        "horizon": 1.0})  # fmt: skip
     job = _succeeded(served, dataset)
     assert job["result"]["checkpoints_measured"] == 2  # iterations 1 and 2 of 0, 1, 2
     data = OfflineDataset.load(_download(served, dataset, tmp_path))

@@ -11,7 +11,8 @@ from mimic.learn.config import TrainConfig
 from mimic.learn.policy import spec_for_run
 from mimic.offline.config import DatasetConfig, DynamicsConfig
 
-ENV = {"id": "mimic/HumanoidImitate-v0", "kwargs": {"motion": "walk", "horizon": 1.0},
+ENV = {"id": "mimic/HumanoidImitate-v0",
+       "kwargs": {"motion": "walk", "horizon": 1.0, "pose_termination": 0.5},
        "action_scaling": "none"}  # fmt: skip
 
 
@@ -50,7 +51,8 @@ def dataset_run(tmp_path_factory, behaviour_run) -> RunDir:
     from mimic.offline.stages import run_dataset
 
     run = RunDir(tmp_path_factory.mktemp("dataset"))
-    cfg = DatasetConfig(behaviour=str(behaviour_run.path), transitions=400, eval_episodes=3)
+    cfg = DatasetConfig(behaviour=str(behaviour_run.path), transitions=400, eval_episodes=3,
+                        horizon=1.0)
     run.write_result(run_dataset(cfg, JobContext(run)))
     return run
 

@@ -58,6 +58,8 @@ def test_dataset_stage_measures_every_checkpoint_and_reaches_the_target(dataset_
     data = OfflineDataset.load(dataset_run.latest_checkpoint())
     assert data.num_transitions == result["transitions"]
     assert data.env["id"] == "mimic/HumanoidImitate-v0"
+    # measured like an evaluation: the run's training-only pose_termination is not inherited
+    assert data.env["kwargs"]["pose_termination"] is None and data.env["kwargs"]["horizon"] == 1.0
     # the episodes keep the env's DTW cost: at least one per step missing to the horizon
     horizon = 30 + 2  # samples of a 1 s episode at 30 Hz, the reset's and the DTW end included
     for e in data.episodes:
@@ -74,20 +76,20 @@ def test_cost_band_keeps_only_checkpoints_inside_it(dataset_run, behaviour_run):
     costs = sorted(r["dtw_cost"]["mean"] for r in behaviour)
     low = costs[0]
     cfg = DatasetConfig(behaviour=str(behaviour_run.path), transitions=50, eval_episodes=3,
-                        cost_band=(low - 1e-6, low + 1e-6))  # fmt: skip
+                        horizon=1.0, cost_band=(low - 1e-6, low + 1e-6))  # fmt: skip
     data, records = build_dataset(cfg)
     assert [r["kept"] for r in records].count(True) == 1
     assert {e.source for e in data.episodes} == {0} and len(data.sources) == 1
     by_iteration = build_dataset(
         DatasetConfig(behaviour=str(behaviour_run.path), transitions=10, eval_episodes=1,
-                      iterations=(15, 25))  # fmt: skip
+                      horizon=1.0, iterations=(15, 25))  # fmt: skip
     )[1]
     assert [r["iteration"] for r in by_iteration] == [20]
 
 
 def test_an_empty_band_is_a_config_error_naming_the_band(behaviour_run, tmp_path):
     cfg = DatasetConfig(behaviour=str(behaviour_run.path), transitions=10, eval_episodes=1,
-                        cost_band=(1e6, 2e6))  # fmt: skip
+                        horizon=1.0, cost_band=(1e6, 2e6))  # fmt: skip
     with pytest.raises(ConfigError) as e:
         run_dataset(cfg, JobContext(RunDir(tmp_path / "run")))
     assert e.value.field == "cost_band" and "measured mean DTW costs" in e.value.message

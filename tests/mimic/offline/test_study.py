@@ -42,7 +42,8 @@ def test_bad_studies_name_the_field():
 def test_stages_chain_by_name_and_a_finished_stage_is_not_rerun(behaviour_run, tmp_path):
     doc = {"stages": [
         {"name": "d", "kind": "dataset",
-         "config": {"behaviour": str(behaviour_run.path), "transitions": 60, "eval_episodes": 1}},
+         "config": {"behaviour": str(behaviour_run.path), "transitions": 60, "eval_episodes": 1,
+                    "horizon": 1.0}},
         {"name": "bc", "kind": "bc",
          "config": {"dataset": "@d", "epochs": 2, "eval_every": 2, "eval_episodes": 1,
                     "policy": {"hidden": [8], "value_hidden": [8]}}},
