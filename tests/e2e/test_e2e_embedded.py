@@ -214,5 +214,7 @@ def test_a_failing_run_is_failed_with_its_reason(served, tmp_path):
     job_id = served.submit("render", {"motion": str(bad), "seconds": 0.5})
     job = served.wait(job_id, {"succeeded", "failed"})
     assert job["state"] == "failed" and job["attempts"] == 1
-    assert job["error"].startswith("exit status 1") and "notaclip.txt" in job["error"]
+    # a clip that does not load is a config error of the run (exit 2), naming field and file
+    assert job["error"].startswith("configuration rejected: job config error in motion")
+    assert "notaclip.txt" in job["error"] and "not JSON" in job["error"]
     assert job["events"][-1]["type"] == "failed"
