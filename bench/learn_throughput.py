@@ -12,7 +12,7 @@ wall-clock rate is mostly the share of the cores a run gets. Prints each run,
 the medians, the machine's load average, and last one JSON line.
 
     .venv/bin/python bench/learn_throughput.py [--iterations 8] [--repeats 2]
-        [--num-envs 16] [--workers 2] [--threads 1]
+        [--num-envs 32] [--workers 2] [--threads 1]
 """
 
 import argparse
@@ -90,7 +90,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--iterations", type=int, default=8)
     ap.add_argument("--repeats", type=int, default=2)
-    ap.add_argument("--num-envs", type=int, default=16)
+    ap.add_argument("--num-envs", type=int, default=32)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--threads", type=int, default=1, help="torch threads of the learner")
     args = ap.parse_args()
