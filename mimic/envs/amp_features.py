@@ -1,4 +1,5 @@
-"""AMP discriminator features (spec §9): 226 numbers per transition (s_t, s_{t−1}).
+"""AMP discriminator features: 226 numbers per transition (s_t, s_{t−1})
+(docs/deepmimic-reference.md §8).
 
 Per state, a pose block (71) and a velocity block (42), built in the heading frame H_t of the
 *current* state for both states of the transition:
@@ -160,6 +161,21 @@ def expert_amp_observations(
     layout = AmpLayout(motion.skeleton)
     t = rng.uniform(0.0, motion.duration, size=n)
     return amp_features_at_times(motion, t, layout, control_dt, local_root)
+
+
+@dataclass(frozen=True)
+class ExpertTransitions:
+    """AMP's expert data: transitions of a clip one control period apart, t ~ U[0, T], with
+    the root convention of the env they are compared with (mimic.envs.HumanoidAMPEnv)."""
+
+    motion: Motion
+    control_dt: float
+    local_root: bool
+    size = TRANSITION_SIZE
+
+    def sample(self, n: int, rng: np.random.Generator) -> np.ndarray:
+        x = expert_amp_observations(self.motion, n, rng, self.control_dt, self.local_root)
+        return np.asarray(x, dtype=np.float32)
 
 
 def amp_features_at_times(

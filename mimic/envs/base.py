@@ -9,7 +9,8 @@ per-step numbers of the character come from the compiled kernels of step_kernel.
 
 Reference: the clip at t0 + k/control_hz (reference.py), turned by the episode's origin
 heading and moved by a root offset: at reset by the lift that resolves ground penetration,
-and at every cycle wrap of a cyclic clip its x, z are re-synced to the simulated root (spec §6).
+and at every cycle wrap of a cyclic clip its x, z are re-synced to the simulated root
+(docs/deepmimic-reference.md §5).
 """
 
 import math
@@ -26,6 +27,7 @@ from gymnasium.utils import EzPickle
 from mimic.characters.mjcf import TIMESTEP
 from mimic.envs import step_kernel, termination
 from mimic.envs.action import ActionMap
+from mimic.envs.amp_features import POSE_BLOCK, TRANSITION_SIZE, VEL_BLOCK
 from mimic.envs.character_state import CharacterState
 from mimic.envs.character_state import heading as heading_of
 from mimic.envs.model import build_env_model
@@ -82,6 +84,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         render_width: int = 480,
         render_height: int = 480,
         render_ghost: bool = False,
+        pose_termination: float | None = None,
     ):
         EzPickle.__init__(
             self,
@@ -97,6 +100,7 @@ class HumanoidEnv(gym.Env, EzPickle):
             render_width=render_width,
             render_height=render_height,
             render_ghost=render_ghost,
+            pose_termination=pose_termination,
         )
         self.motion: Motion = load_motion(motion_path(motion))
         self.horizon = _positive("horizon", horizon)
@@ -119,6 +123,13 @@ class HumanoidEnv(gym.Env, EzPickle):
         self.render_mode = render_mode
         self.kinematic = bool(kinematic)
         self.episode_metrics = bool(episode_metrics)
+        # a training-time early termination (MimicKit's pose termination): the episode ends
+        # once a step's pose error (the frame cost of mimic.eval.pose_error) exceeds this
+        if pose_termination is not None:
+            _positive("pose_termination", pose_termination)
+            if not self.episode_metrics:
+                raise ValueError("pose_termination needs episode_metrics=True")
+        self.pose_termination = pose_termination
         self._default_reset = ResetOptions.from_mapping(
             {**self.default_reset, **(reset_options or {})}
         )
@@ -160,7 +171,8 @@ class HumanoidEnv(gym.Env, EzPickle):
         self._dtw[0, 0] = 0.0
         self._dtw_samples = np.zeros((2, self.horizon_steps + 1, sk.num_joints, 3))
         # per step: AMP blocks of this and the previous state, imitation error terms
-        self._amp_cur, self._amp_prev = np.zeros(113), np.zeros(113)
+        block = POSE_BLOCK + VEL_BLOCK
+        self._amp_cur, self._amp_prev = np.zeros(block), np.zeros(block)
         self._errors = np.zeros(len(step_kernel.ERRORS))
 
         self._settings = RenderSettings(width=render_width, height=render_height)
@@ -275,10 +287,11 @@ class HumanoidEnv(gym.Env, EzPickle):
             and not self.motion.is_cyclic
             and self.time >= self.motion.duration - 1e-9
         )
-        terminated = bool(fallen or not valid or clip_end)
+        frame_cost = self._record_joints()
+        strayed = self.pose_termination is not None and frame_cost > self.pose_termination
+        terminated = bool(fallen or not valid or clip_end or strayed)
         truncated = bool(self._k >= self.horizon_steps and not terminated)
 
-        self._record_joints()
         info = self._base_info(valid, fallen, amp_obs)
         info.update(terms)
         if (terminated or truncated) and self.episode_metrics:
@@ -298,16 +311,19 @@ class HumanoidEnv(gym.Env, EzPickle):
             return False  # MuJoCo reset the state after a diverging step
         return bool(self._sim.peak_velocity <= termination.VELOCITY_LIMIT)  # False for NaN
 
-    def _record_joints(self) -> None:
-        """Pose samples of character and reference into the episode's running DTW."""
+    def _record_joints(self) -> float:
+        """Pose samples of character and reference into the episode's running DTW; the
+        step's time-aligned frame cost (0 without episode metrics)."""
         if not self.episode_metrics:
-            return
+            return 0.0
         if self._k == 0:
             self._aligned_cost = 0.0
-        self._aligned_cost += step_kernel.dtw_append(
+        cost = step_kernel.dtw_append(
             self._dtw, self._dtw_samples[0], self._dtw_samples[1], self._k,
             self._sim.joint_pos, self._ref.row(self._k), self._offset,
         )  # fmt: skip
+        self._aligned_cost += cost
+        return cost
 
     def _imitation_errors(self) -> dict[str, float]:
         self._sim.imitation_errors(self._ref.row(self._k), self._offset, self._errors)
@@ -317,7 +333,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         """(s_t, s_{t−1}) features; this step's block becomes the previous one."""
         sim = self._sim
         sim.amp_block(self._amp_cur)
-        out = np.empty(226, dtype=np.float32)
+        out = np.empty(TRANSITION_SIZE, dtype=np.float32)
         dh = sim.heading - self._amp_prev_heading
         step_kernel.amp_transition(self._amp_cur, self._amp_prev, dh, sim.turned, out)
         self._amp_cur, self._amp_prev = self._amp_prev, self._amp_cur

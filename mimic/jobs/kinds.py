@@ -10,9 +10,11 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
+from mimic.jobs.play import PlayConfig
 from mimic.jobs.render import RenderConfig
 from mimic.jobs.synthetic import SyntheticConfig
 from mimic.learn.config import EvaluateConfig, TrainConfig
+from mimic.offline.config import BCStageConfig, DatasetConfig, DynamicsConfig, MiloConfig
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,12 @@ _KINDS = [
         "mimic.jobs.render:run",
     ),
     JobKind(
+        "play",
+        "A trained or shipped policy acting deterministically, to an MP4 with the reference ghost",
+        PlayConfig,
+        "mimic.jobs.play:run",
+    ),
+    JobKind(
         "synthetic",
         "Service diagnostic: a deterministic SGD fit that logs, checkpoints and resumes",
         SyntheticConfig,
@@ -44,13 +52,38 @@ _KINDS = [
         "train",
         "Train a policy: PPO (DeepMimic), TRPO/NPG, AMP, GAIL/GAIfO or behaviour cloning",
         TrainConfig,
-        "mimic.learn.jobs:run_train",
+        "mimic.jobs.learning:run_train",
     ),
     JobKind(
         "evaluate",
         "Evaluate a trained policy deterministically (return, length, DTW cost, pose error)",
         EvaluateConfig,
-        "mimic.learn.jobs:run_evaluate",
+        "mimic.jobs.learning:run_evaluate",
+    ),
+    # offline imitation (mimic/offline): each stage names the previous one's output by job:ID
+    JobKind(
+        "dataset",
+        "Behaviour dataset from training checkpoints (per-checkpoint DTW statistics, Minari)",
+        DatasetConfig,
+        "mimic.offline.stages:run_dataset",
+    ),
+    JobKind(
+        "dynamics",
+        "Fit a dynamics ensemble (DenseNet MLPs predicting the state change) on a dataset",
+        DynamicsConfig,
+        "mimic.offline.stages:run_dynamics",
+    ),
+    JobKind(
+        "milo",
+        "MILO: NPG/TRPO inside the learned model against an (s, s') discriminator + bonus",
+        MiloConfig,
+        "mimic.offline.stages:run_milo_job",
+    ),
+    JobKind(
+        "bc",
+        "Behaviour cloning on a behaviour dataset, evaluated in the real env",
+        BCStageConfig,
+        "mimic.offline.stages:run_bc_job",
     ),
 ]
 

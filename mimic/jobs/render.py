@@ -2,6 +2,7 @@
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from mimic.errors import ConfigError
 from mimic.motion.library import motion_path
 
 
@@ -23,14 +24,19 @@ class RenderConfig(BaseModel):
             motion_path(value)
         except FileNotFoundError as e:  # pydantic reports ValueErrors as validation errors
             raise ValueError(str(e)) from None
+        except OSError as e:  # a name the file system cannot look up (ENAMETOOLONG)
+            raise ValueError(f"no motion file {value[:80]!r}...: {e.strerror}") from None
         return value
 
 
 def run(config: RenderConfig, ctx) -> dict:
-    from mimic.motion import load_motion
+    from mimic.motion import MotionFormatError, load_motion
     from mimic.render import RenderSettings, render_motion
 
-    motion = load_motion(motion_path(config.motion))
+    try:
+        motion = load_motion(motion_path(config.motion))
+    except (MotionFormatError, OSError) as e:  # a file that is there but is no clip
+        raise ConfigError("motion", str(e)) from None
     settings = RenderSettings(
         width=config.width,
         height=config.height,

@@ -12,7 +12,12 @@ uninterrupted one bit for bit. Logged per step: loss = mean((A w - b)^2) and gra
 """
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from mimic.atomic import save_atomic
+from mimic.errors import field_error
+
+MAX_PROBLEM_NUMBERS = 1 << 24
 
 
 class SyntheticConfig(BaseModel):
@@ -20,12 +25,23 @@ class SyntheticConfig(BaseModel):
 
     steps: int = Field(200, ge=1, le=10_000_000, description="number of logged steps")
     work: int = Field(20, ge=1, le=100_000, description="SGD updates per step (CPU per step)")
-    checkpoint_every: int = Field(20, ge=1, description="steps between checkpoints")
+    checkpoint_every: int = Field(20, ge=1, le=10_000_000, description="steps between checkpoints")
     rows: int = Field(2048, ge=8, le=1_000_000)
     dim: int = Field(64, ge=1, le=4096)
-    batch: int = Field(64, ge=1)
+    batch: int = Field(64, ge=1, le=65_536)
     lr: float = Field(0.01, gt=0, le=1.0)
-    seed: int = 0
+    seed: int = Field(0, ge=0, le=2**32 - 1)
+
+    @model_validator(mode="after")
+    def _problem_fits(self):
+        if self.rows * self.dim > MAX_PROBLEM_NUMBERS:  # A is rows × dim float64
+            raise field_error(
+                ("rows",),
+                f"rows × dim = {self.rows * self.dim:,} numbers; at most "
+                f"{MAX_PROBLEM_NUMBERS:,} ({MAX_PROBLEM_NUMBERS * 8 >> 20} MiB)",
+                self.rows,
+            )
+        return self
 
 
 def _problem(config: SyntheticConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -52,7 +68,7 @@ def _sgd_step(
 def run(config: SyntheticConfig, ctx) -> dict:
     import torch
 
-    from mimic.jobs.runner import JobStopped
+    from mimic.jobs.context import JobStopped
 
     run_dir = ctx.run_dir
     run_dir.path.mkdir(parents=True, exist_ok=True)
@@ -71,10 +87,8 @@ def run(config: SyntheticConfig, ctx) -> dict:
 
     def save(step: int) -> None:
         path = run_dir.checkpoint_path(step)
-        tmp = path.with_name(f".{path.name}.tmp")
         state = {"w": torch.from_numpy(w), "step": step, "wall_time": run_dir.wall_time()}
-        torch.save(state, tmp)
-        tmp.replace(path)
+        save_atomic(path, lambda tmp: torch.save(state, tmp))
         run_dir.mark_latest(path)
 
     loss = float(np.mean((a @ w - b) ** 2))

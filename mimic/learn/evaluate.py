@@ -1,9 +1,13 @@
 """Evaluation: the deterministic (mean-action) policy for K episodes.
 
 Per episode: return and length, and where the env reports them in `info` (MimicLab's
-imitation envs do), the spec §12 metrics — the DTW cost between the simulated and the
-reference joint positions, and the mean per-step pose error. Optionally the first episode
-is rendered to an MP4 with a PNG poster (its frame at 1 s) beside it.
+imitation envs do), the metrics of docs/deepmimic-reference.md §11 — the DTW cost between the
+simulated and the reference joint positions, and the mean per-step pose error. Optionally the
+first episode is rendered to an MP4 with a PNG poster (its frame at 1 s) beside it, and
+on MimicLab's humanoids its first frames' joint positions, simulated and reference, can be
+kept in the record ("trajectory": fps, parents, frames, reference) for the dashboard.
+`play_policy` renders episodes one after another to an MP4 of a given length, MimicLab's
+humanoids with their reference motion as a ghost.
 """
 
 import json
@@ -15,8 +19,9 @@ import imageio
 import numpy as np
 import torch
 
+from mimic.atomic import write_atomic
 from mimic.jobs.rundir import RunDir
-from mimic.learn.envs import ActionMap, make_env
+from mimic.learn.env_factory import ActionScaling, make_env
 from mimic.learn.networks import GaussianPolicy
 from mimic.learn.rollout import EPISODE_METRICS
 
@@ -41,18 +46,23 @@ def evaluate_policy(
     video: str | os.PathLike | None = None,
     video_seconds: float = 10.0,
     scaling: str = "box",
+    trajectory_frames: int = 0,
 ) -> dict[str, Any]:
     render = {"render_mode": "rgb_array"} if video else {}
     env = make_env(env_id, kwargs, **render)
-    action_map = ActionMap.for_space(env.action_space, scaling)
+    action_map = ActionScaling.for_space(env.action_space, scaling)
     per_episode: list[dict[str, float]] = []
     writer = None
+    track = trajectory_frames > 0 and hasattr(env.unwrapped, "simulated_state")
+    frames: dict[str, list] = {"frames": [], "reference": []}
     try:
         for ep in range(episodes):
             obs, _ = env.reset(seed=seed + ep)
             total, length, done = 0.0, 0, False
             info: dict[str, Any] = {}
             while not done:
+                if track and ep == 0 and length < trajectory_frames:
+                    _record_joints(env.unwrapped, frames)
                 a = policy.mean_action(torch.as_tensor(obs, dtype=torch.float32)[None])[0]
                 obs, reward, terminated, truncated, info = env.step(
                     action_map.to_env(a.numpy().astype(np.float64))
@@ -78,7 +88,71 @@ def evaluate_policy(
     if video:
         record["video"] = str(video)
         record["poster"] = str(Path(video).with_suffix(".png"))
+    if track:  # what the dashboard replays in 3D beside the reference
+        skeleton = env.unwrapped.motion.skeleton
+        record["trajectory"] = {
+            "fps": _control_hz(env),
+            "parents": [j.parent for j in skeleton.joints],
+            **frames,
+        }
     return record
+
+
+def _record_joints(env, frames: dict[str, list]) -> None:
+    """The simulated and the reference joint positions now (clip frame, y up, mm)."""
+    frames["frames"].append(np.round(env.simulated_state().joint_pos, 3).tolist())
+    frames["reference"].append(np.round(env.reference_state().joint_pos, 3).tolist())
+
+
+@torch.no_grad()
+def play_policy(
+    policy: GaussianPolicy,
+    env_id: str,
+    kwargs: dict,
+    out: str | os.PathLike,
+    seconds: float = 20.0,
+    seed: int = 12345,
+    scaling: str = "box",
+    ghost: bool = True,
+    size: tuple[int, int] = (480, 480),
+) -> dict[str, Any]:
+    """The deterministic policy for `seconds` of video (a new episode after each end) to an
+    MP4 with a PNG poster of its frame at 1 s; the lengths of the episodes shown."""
+    render: dict[str, Any] = {"render_mode": "rgb_array"}
+    if env_id.startswith("mimic/"):  # MimicLab's humanoids draw the reference as a ghost
+        render.update(render_ghost=ghost, render_width=size[0], render_height=size[1])
+    env = make_env(env_id, kwargs, **render)
+    action_map = ActionScaling.for_space(env.action_space, scaling)
+    frames = max(1, round(seconds * _control_hz(env)))
+    lengths: list[int] = []
+    writer = None
+    try:
+        while writer is None or writer.frames < frames:
+            obs, _ = env.reset(seed=seed + len(lengths))
+            length, done = 0, False
+            while not done and (writer is None or writer.frames < frames):
+                a = policy.mean_action(torch.as_tensor(obs, dtype=torch.float32)[None])[0]
+                obs, _, terminated, truncated, _ = env.step(
+                    action_map.to_env(a.numpy().astype(np.float64))
+                )
+                length += 1
+                done = terminated or truncated
+                writer = _write_frame(writer, env, out)
+                if writer.frames == min(round(_control_hz(env)), frames):  # the frame at 1 s
+                    imageio.imwrite(Path(out).with_suffix(".png"), writer.last)
+            lengths.append(length)
+    finally:
+        if writer is not None:
+            writer.close()
+        env.close()
+    return {
+        "video": str(out),
+        "poster": str(Path(out).with_suffix(".png")),
+        "frames": writer.frames,
+        "seconds": writer.frames / _control_hz(env),
+        "episode_lengths": lengths,
+        "ghost": ghost and env_id.startswith("mimic/"),
+    }
 
 
 def _control_hz(env) -> float:
@@ -101,42 +175,5 @@ def _write_frame(writer, env, path):
 
 def write_eval_record(run_dir: RunDir, name: str, record: dict[str, Any]) -> Path:
     path = run_dir.evals / f"{name}.json"
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(record, indent=2))
-    os.replace(tmp, path)
+    write_atomic(path, json.dumps(record, indent=2))
     return path
-
-
-def resolve_checkpoint(source: str | os.PathLike) -> Path:
-    """A run directory (its latest checkpoint) or a checkpoint file."""
-    path = Path(source)
-    if path.is_dir():
-        latest = RunDir(path).latest_checkpoint()
-        if latest is None:
-            raise FileNotFoundError(f"{path}: run directory has no checkpoint (checkpoints/latest)")
-        return latest
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: neither a run directory nor a checkpoint file")
-    return path
-
-
-def load_policy(source: str | os.PathLike):
-    """(TrainConfig, policy with its trained weights, checkpoint path) from a run or file."""
-    from mimic.learn.checkpoint import CheckpointError, load_checkpoint
-    from mimic.learn.config import TrainConfig
-    from mimic.learn.rollout import probe_env
-    from mimic.learn.train import build_policy
-
-    path = resolve_checkpoint(source)
-    state = load_checkpoint(path)
-    if state.get("kind") != "train" or "policy" not in state.get("networks", {}):
-        raise CheckpointError(f"{path}: a checkpoint without a trained policy")
-    cfg = TrainConfig.model_validate(state["config"])
-    obs_dim, act_dim, action_map = probe_env(cfg.env.id, cfg.env.kwargs, cfg.env.action_scaling)
-    _, policy = build_policy(cfg, obs_dim, act_dim, action_map)
-    try:
-        policy.load_state_dict(state["networks"]["policy"])
-    except RuntimeError as e:  # e.g. written by an older build with other buffers
-        raise CheckpointError(f"{path}: its policy does not fit this build: {e}") from None
-    policy.eval()
-    return cfg, policy, path

@@ -19,11 +19,11 @@ import torch
 from mimic.jobs.rundir import RunDir
 from mimic.learn.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from mimic.learn.config import TrainConfig
-from mimic.learn.envs import ActionMap
 from mimic.learn.evaluate import evaluate_policy, write_eval_record
 from mimic.learn.learners import build_learner
-from mimic.learn.networks import GaussianPolicy, ValueFunction
-from mimic.learn.rollout import PolicySpec, RolloutWorkers, probe_env
+from mimic.learn.networks import ValueFunction
+from mimic.learn.policy import spec_for_run
+from mimic.learn.rollout import Sampler
 
 
 def resolve_device(name: str) -> torch.device:
@@ -38,26 +38,6 @@ class TrainingStopped(Exception):
     """Stopped on request after writing a checkpoint; carries that checkpoint's path."""
 
 
-def build_policy(
-    cfg: TrainConfig, obs_dim: int, act_dim: int, action_map: ActionMap
-) -> tuple[PolicySpec, GaussianPolicy]:
-    p = cfg.policy
-    spec = PolicySpec(obs_dim, act_dim, p.hidden, p.activation, p.init_std, p.learn_std)
-    policy = GaussianPolicy(
-        obs_dim,
-        act_dim,
-        p.hidden,
-        p.activation,
-        p.init_std,
-        p.learn_std,
-        p.init_output_scale,
-    )
-    policy.set_action_bounds(action_map.policy_low, action_map.policy_high)
-    policy.obs_norm.std_floor = p.obs_norm_std_floor
-    policy.obs_norm.max_samples = p.obs_norm_samples
-    return spec, policy
-
-
 def _mean(values: list[float]) -> float:
     return float(np.mean(values)) if values else float("nan")
 
@@ -68,10 +48,10 @@ class Trainer:
         torch.set_num_threads(cfg.torch_threads)
         torch.manual_seed(cfg.seed)
         self.generator = torch.Generator().manual_seed(cfg.seed)
-        obs_dim, act_dim, action_map = probe_env(cfg.env.id, cfg.env.kwargs, cfg.env.action_scaling)
-        self.spec, self.policy = build_policy(cfg, obs_dim, act_dim, action_map)
+        self.spec, _ = spec_for_run(cfg)
+        self.policy = self.spec.build()
         self.value = ValueFunction(
-            obs_dim, cfg.policy.value_hidden, cfg.policy.activation, self.policy.obs_norm
+            self.spec.obs_dim, cfg.policy.value_hidden, cfg.policy.activation, self.policy.obs_norm
         )
         self.device = resolve_device(cfg.device)
         # rollouts and evaluation act with a CPU copy, refreshed after every update
@@ -83,16 +63,14 @@ class Trainer:
         self.learner = build_learner(cfg, self.policy, self.value)
         self.iteration = -1  # last finished iteration
         self.samples = 0
-        self.workers: RolloutWorkers | None = None
+        self.sampler: Sampler | None = None
         if self.learner.needs_rollouts:
-            r = cfg.rollout
-            self.workers = RolloutWorkers(
+            self.sampler = Sampler(
                 cfg.env.id,
                 cfg.env.kwargs,
                 cfg.env.action_scaling,
                 cfg.seed,
-                r.num_envs,
-                r.num_workers,
+                cfg.rollout,
                 self.spec,
                 self.learner.info_keys,
             )
@@ -109,7 +87,7 @@ class Trainer:
             "optimisers": self.learner.optimiser_states(),
             "learner": self.learner.extra_state(),
             "rng": {"torch": torch.get_rng_state(), "generator": self.generator.get_state()},
-            "envs": self.workers.states() if self.workers else [],
+            "envs": self.sampler.states() if self.sampler else [],
         }
         path = self.run_dir.checkpoint_path(self.iteration)
         save_checkpoint(path, payload)
@@ -125,8 +103,12 @@ class Trainer:
         if state.get("kind") != "train":
             raise CheckpointError(f"{path}: not a training checkpoint")
         saved = TrainConfig.model_validate(state["config"])
+        # the samples do not depend on how the slots are spread over worker processes
+        spread = {"num_workers": 0}
+        saved.rollout = saved.rollout.model_copy(update=spread)
+        this = self.cfg.model_copy(update={"rollout": self.cfg.rollout.model_copy(update=spread)})
         for section in ("env", "algo", "policy", "rollout"):
-            if getattr(saved, section) != getattr(self.cfg, section):
+            if getattr(saved, section) != getattr(this, section):
                 raise CheckpointError(
                     f"{path}: its '{section}' config differs from this run's; resuming would "
                     "mix two experiments"
@@ -142,8 +124,8 @@ class Trainer:
         self.learner.load_extra_state(state["learner"])
         torch.set_rng_state(state["rng"]["torch"])
         self.generator.set_state(state["rng"]["generator"])
-        if self.workers:
-            self.workers.restore(state["envs"])
+        if self.sampler:
+            self.sampler.restore(state["envs"])
         self.iteration = int(state["iteration"])
         self.samples = int(state["samples"])
         self.run_dir.truncate_metrics_after(self.iteration)
@@ -154,21 +136,18 @@ class Trainer:
         """One iteration; returns its metrics row (without step/wall_time)."""
         cfg = self.cfg
         t0 = time.monotonic()
-        if self.workers is None:  # offline learners (BC): no env steps
+        if self.sampler is None:  # offline learners (BC): no env steps
             metrics = self.learner.update(None, self.generator)
             self._sync_actor()
             self.samples += int(metrics.pop("samples"))
             self.iteration += 1
             return {"samples": float(self.samples), "iteration_s": time.monotonic() - t0, **metrics}
         rate = cfg.rollout.exploration.rate(self.samples)
-        batch = self.workers.collect(
-            self.actor,
-            self.iteration + 1,
-            cfg.rollout.samples_per_iter,
-            rate,
-            cfg.rollout.finish_episodes,
-            cfg.rollout.max_episode_steps_cap,
-        )
+        # one thread for the small per-step forwards: a second one would spin on the cores the
+        # env workers step on; the update gets the configured threads
+        torch.set_num_threads(1)
+        batch = self.sampler.collect(self.actor, self.iteration + 1, rate)
+        torch.set_num_threads(cfg.torch_threads)
         collect_s = time.monotonic() - t0
         metrics = self.learner.update(batch, self.generator)
         # after the update, as DeepMimic does: the update sees the normaliser the samples
@@ -201,18 +180,41 @@ class Trainer:
         record = evaluate_policy(
             self.actor,
             self.cfg.env.id,
-            self.cfg.env.kwargs,
+            self.cfg.env.kwargs.for_evaluation(),
             self.cfg.eval_episodes,
             scaling=self.cfg.env.action_scaling,
             seed=self.cfg.seed + 1_000_003,
+            trajectory_frames=600,  # 20 s at 30 Hz
         )
         record.update(iteration=self.iteration, samples=self.samples)
         write_eval_record(self.run_dir, name, record)
         return record
 
     def close(self) -> None:
-        if self.workers:
-            self.workers.close()
+        if self.sampler:
+            self.sampler.close()
+
+
+def binding_limit(
+    cfg: TrainConfig, iterations: int, samples: int, run_dir: RunDir
+) -> tuple[float, float, str]:
+    """(done, total, unit) of the limit nearest to ending the run: iterations, or the
+    wall-clock or sample budget where one is set and further along."""
+    limits = [(float(iterations), float(cfg.iterations), "iterations")]
+    if cfg.max_wall_time_s:
+        limits.append((round(run_dir.wall_time(), 1), cfg.max_wall_time_s, "s"))
+    if cfg.max_samples:
+        limits.append((float(samples), float(cfg.max_samples), "samples"))
+    return max(limits, key=lambda limit: limit[0] / limit[1])
+
+
+def budget_spent(cfg: TrainConfig, samples: int, run_dir: RunDir) -> str | None:
+    """The name of the budget that ends the run now, if one does."""
+    if cfg.max_wall_time_s and run_dir.wall_time() >= cfg.max_wall_time_s:
+        return "max_wall_time_s"
+    if cfg.max_samples and samples >= cfg.max_samples:
+        return "max_samples"
+    return None
 
 
 def train(
@@ -221,32 +223,30 @@ def train(
     should_stop: Callable[[], bool] = lambda: False,
     on_iteration: Callable[[int, dict[str, float]], None] | None = None,
 ) -> dict[str, Any]:
-    """Run (or resume, if the run dir has a checkpoint) to cfg.iterations; the result dict.
-    Raises TrainingStopped after checkpointing when `should_stop()` turns true."""
+    """Run (or resume, if the run dir has a checkpoint) to cfg.iterations, or until the
+    wall-clock or sample budget is spent; the result dict. Raises TrainingStopped after
+    checkpointing when `should_stop()` turns true."""
     run_dir.path.mkdir(parents=True, exist_ok=True)
     trainer = Trainer(cfg, run_dir)
     try:
         latest = run_dir.latest_checkpoint()
         if latest is not None:
             trainer.restore(latest)
-        stopped_by = None
-        while trainer.iteration + 1 < cfg.iterations:
+        stopped_by = budget_spent(cfg, trainer.samples, run_dir)  # a resumed, finished run
+        while not stopped_by and trainer.iteration + 1 < cfg.iterations:
             row = trainer.step()
             run_dir.log_metrics(trainer.iteration, row)
-            run_dir.progress(trainer.iteration + 1, cfg.iterations, "iterations")
+            run_dir.progress(*binding_limit(cfg, trainer.iteration + 1, trainer.samples, run_dir))
             if on_iteration:
                 on_iteration(trainer.iteration, row)
             last = trainer.iteration + 1 == cfg.iterations
             if cfg.eval_every and (trainer.iteration + 1) % cfg.eval_every == 0 and not last:
                 trainer.evaluate(f"iter_{trainer.iteration:08d}")
-            if (trainer.iteration + 1) % cfg.checkpoint_every == 0 or last:
+            stopped_by = budget_spent(cfg, trainer.samples, run_dir)
+            if (trainer.iteration + 1) % cfg.checkpoint_every == 0 or last or stopped_by:
                 trainer.save()
             if should_stop():
                 raise TrainingStopped(str(trainer.save()))
-            if cfg.max_wall_time_s and run_dir.wall_time() >= cfg.max_wall_time_s:
-                trainer.save()
-                stopped_by = "max_wall_time_s"
-                break
         final = trainer.evaluate("final") if cfg.eval_episodes else {}
         latest = run_dir.latest_checkpoint()
         rows = run_dir.read_metrics()
@@ -258,7 +258,9 @@ def train(
             "stopped_by": stopped_by,
             "checkpoint": latest.name if latest else None,
             "last_episode_return": returns[-1] if returns else None,
-            "eval": {k: v for k, v in final.items() if not isinstance(v, list)},
+            "eval": {
+                k: v for k, v in final.items() if not isinstance(v, list) and k != "trajectory"
+            },
         }
     finally:
         trainer.close()

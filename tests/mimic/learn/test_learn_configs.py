@@ -9,7 +9,8 @@ from mimic.learn.config import TrainConfig
 from mimic.learn.train import train
 
 CONFIGS = Path(__file__).parents[3] / "configs"
-ALL = sorted(p.name for p in CONFIGS.glob("*.yaml"))
+# offline_*.yaml are studies of several stages (tests/mimic/offline/test_study.py)
+ALL = sorted(p.name for p in CONFIGS.glob("*.yaml") if not p.name.startswith("offline_"))
 
 
 @pytest.mark.parametrize("name", ALL)
@@ -38,7 +39,6 @@ def test_smoke_config_runs(config_doc, tmp_path, algo):
 
 @pytest.mark.parametrize("algo", ["deepmimic", "amp"])
 def test_humanoid_smoke_config_runs(config_doc, tmp_path, algo):
-    pytest.importorskip("mimic.envs")
     result = train(TrainConfig.model_validate(config_doc(f"smoke_{algo}.yaml")), RunDir(tmp_path))
     assert result["iterations"] == 2
     assert {"dtw_cost", "pose_error", "length"} <= set(result["eval"])
