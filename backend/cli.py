@@ -98,10 +98,9 @@ def cmd_token_create(args) -> int:
 
 
 def cmd_worker(args) -> int:
-    from worker.__main__ import main as worker_main
-
-    worker_main([])
-    return 0
+    # the worker depends on backend, never the reverse: become `python -m worker` (same pid,
+    # so signals and supervisors reach it as before) instead of importing it
+    os.execv(sys.executable, [sys.executable, "-m", "worker"])
 
 
 def cmd_serve(args) -> int:

@@ -2,6 +2,7 @@
 
 from functools import cached_property
 
+from backend.celery_app import RUN_JOB, make_celery
 from backend.settings import Settings
 
 
@@ -11,14 +12,10 @@ class JobQueue:
 
     @cached_property
     def app(self):
-        from worker.celery_app import make_celery
-
         return make_celery(self.settings)
 
     def publish(self, job_id: int) -> None:
         """Raises on a broker that cannot be reached (after a short retry)."""
-        from worker.celery_app import RUN_JOB
-
         self.app.send_task(RUN_JOB, args=[job_id], queue=self.settings.queue)
 
     def depth(self) -> int:

@@ -6,10 +6,10 @@ import signal
 
 from celery import signals
 
+from backend.celery_app import RUN_JOB, make_celery
 from backend.db import Database
 from backend.queue import JobQueue
 from backend.settings import Settings
-from worker.celery_app import RUN_JOB, make_celery
 from worker.reconcile import Presence
 from worker.supervisor import Supervisor
 

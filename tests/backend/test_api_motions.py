@@ -2,8 +2,6 @@
 detail carries joint positions at 30 Hz from numpy forward kinematics."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 from sqlalchemy import func, select
@@ -65,25 +63,3 @@ def test_oversize_upload_is_413_and_stores_nothing(service):
     assert r.status_code == 413
     assert uploads(service) == 0
 
-
-def test_api_process_never_imports_torch_or_mujoco(tmp_path):
-    code = f"""
-import sys, warnings
-warnings.simplefilter("ignore")
-from fastapi.testclient import TestClient
-from backend.app import create_app
-from backend.auth import create_token
-from backend.db import Database
-from backend.settings import Settings
-settings = Settings(home={str(tmp_path)!r}, allowed_hosts=["testserver"])
-db = Database(settings.db_url); db.migrate()
-h = {{"Authorization": "Bearer " + create_token(db, "t")}}
-c = TestClient(create_app(settings, db))
-assert c.get("/api/motions/walk", headers=h).status_code == 200
-assert c.post("/api/jobs", json={{"kind": "render", "config": {{"motion": "walk"}}}},
-              headers=h).status_code == 201
-assert c.get("/api/kinds", headers=h).status_code == 200
-print(sorted(m for m in ("torch", "mujoco") if m in sys.modules))
-"""
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"

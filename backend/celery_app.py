@@ -1,6 +1,8 @@
 """The Celery app: one task, `mimiclab.run_job(job_id)`; the broker only wakes workers.
 
-Imported by the API to publish (it must stay free of torch and MuJoCo) and by the worker.
+The API publishes with it (backend.queue) and the worker registers its task on it
+(worker.tasks): it lives in backend so that the worker depends on backend, never the reverse.
+It must stay free of torch and MuJoCo.
 Embedded mode uses kombu's filesystem transport (no server; revoke works; polled every 50 ms).
 With Redis the visibility timeout is longer than any job may run, so a running job's message
 is never redelivered; a job whose worker dies is re-queued by reconciliation instead.

@@ -1,0 +1,121 @@
+"""Packages depend one way (docs: /work/shared/DESIGN.md "Layout"): worker -> backend -> mimic.
+
+Read from the source with `ast`, every import counted, including ones inside functions (a lazy
+import is still a dependency): mimic/ imports neither backend/ nor worker/ nor the service's
+libraries; backend/ never imports worker/ nor the simulator and learners; and no two modules
+of backend/ or worker/ import each other in a circle.
+"""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LAYERS = ("mimic", "backend", "worker")  # each may import only those before it
+
+FORBIDDEN = {
+    "mimic": {
+        "backend",
+        "worker",
+        "fastapi",
+        "starlette",
+        "celery",
+        "kombu",
+        "sqlalchemy",
+        "alembic",
+    },
+    "backend": {"worker", "torch", "mujoco", "gymnasium", "numba"},
+    "worker": set(),
+}
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def imports_of(path: Path) -> list[tuple[int, str]]:
+    """(line, absolute module name) of every import in the file."""
+    package = module_name(path).split(".")
+    if path.name != "__init__.py":
+        package = package[:-1]
+    return imports_in(path.read_text(), package)
+
+
+def imports_in(source: str, package: list[str]) -> list[tuple[int, str]]:
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Import):
+            found += [(node.lineno, alias.name) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            target = ".".join([*base, node.module] if node.module else base)
+            found.append((node.lineno, target))
+            # `from backend import lifecycle` imports the module backend.lifecycle
+            found += [(node.lineno, f"{target}.{a.name}") for a in node.names]
+    return found
+
+
+def sources(package: str) -> list[Path]:
+    return sorted((ROOT / package).rglob("*.py"))
+
+
+@pytest.mark.parametrize("package", LAYERS)
+def test_package_imports_nothing_above_its_layer(package):
+    offenders = []
+    for path in sources(package):
+        for line, name in imports_of(path):
+            top = name.split(".")[0]
+            if top in FORBIDDEN[package]:
+                offenders.append(f"{path.relative_to(ROOT)}:{line} imports {name}")
+    assert not offenders, "\n".join(offenders)
+
+
+def module_graph(packages: tuple[str, ...]) -> dict[str, set[str]]:
+    """Module -> the modules of these packages it imports."""
+    files = {module_name(p): p for pkg in packages for p in sources(pkg)}
+    graph: dict[str, set[str]] = {}
+    for name, path in files.items():
+        graph[name] = {t for _, t in imports_of(path) if t in files and t != name}
+    return graph
+
+
+def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One circle of imports (as a path that returns to its start), or None."""
+    state: dict[str, int] = {}  # 1: on the current path, 2: finished
+    path: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        path.append(node)
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == 1:
+                return path[path.index(nxt) :] + [nxt]
+            if nxt not in state and (cycle := visit(nxt)):
+                return cycle
+        path.pop()
+        state[node] = 2
+        return None
+
+    for node in sorted(graph):
+        if node not in state and (cycle := visit(node)):
+            return cycle
+    return None
+
+
+def test_service_modules_import_each_other_without_circles():
+    # (the engine's own file circles are issue 8 item 4's engine part; add "mimic" here when
+    # they are gone)
+    cycle = find_cycle(module_graph(("backend", "worker")))
+    assert cycle is None, " -> ".join(cycle)
+
+
+def test_the_checks_see_lazy_and_relative_imports_and_a_circle():
+    source = "def f():\n    from worker.tasks import app\n    import torch.nn\nfrom . import db\n"
+    names = {n for _, n in imports_in(source, ["backend"])}
+    assert {"worker.tasks", "torch.nn", "backend.db"} <= names
+    assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert find_cycle({"a": {"b"}, "b": set()}) is None
