@@ -23,6 +23,10 @@ from mimic import quat
 from mimic.characters.skeleton import Skeleton, load_skeleton
 
 LOOP_MODES = ("wrap", "none")
+# Bounds a real clip is far inside (the shipped ones: frames of at most 1/16 s, at most 4.4 s
+# in all); a clip past them is a mistake or an attack: its sampled series would be unbounded.
+MAX_FRAME_DURATION = 10.0
+MAX_DURATION = 600.0
 
 
 class MotionFormatError(ValueError):
@@ -154,6 +158,8 @@ def _parse(path: Path, text: str, skeleton: Skeleton) -> Motion:
         doc = json.loads(text)
     except json.JSONDecodeError as e:
         raise fail(f"not JSON ({e.msg} at line {e.lineno}, column {e.colno})") from None
+    except RecursionError:
+        raise fail("JSON nested too deeply (a clip is an object of lists of numbers)") from None
     if not isinstance(doc, dict):
         raise fail(f"expected a JSON object with 'Loop' and 'Frames', got {type(doc).__name__}")
     for key in ("Loop", "Frames"):
@@ -185,6 +191,15 @@ def _parse(path: Path, text: str, skeleton: Skeleton) -> Motion:
     if bad.size:
         f = int(bad[0])
         raise fail(f"frame {f}: duration must be positive, got {durations[f]!r}")
+    bad = np.flatnonzero(durations > MAX_FRAME_DURATION)
+    if bad.size:
+        f = int(bad[0])
+        raise fail(
+            f"frame {f}: duration must be at most {MAX_FRAME_DURATION} s, got {durations[f]!r}"
+        )
+    total = float(durations.sum())
+    if total > MAX_DURATION:
+        raise fail(f"the frame durations add up to {total:.6g} s; at most {MAX_DURATION} s")
 
     poses = data[:, 1:].copy()
     for start in _quat_slots(skeleton):

@@ -239,6 +239,25 @@ def test_non_positive_duration(tmp_path, duration):
     expect_error(write(tmp_path, doc), "frame 1", "duration must be positive")
 
 
+@pytest.mark.parametrize("duration", [3600.0, 1e15, 1e308])
+def test_frame_duration_is_bounded(tmp_path, duration):
+    doc = good_doc()
+    doc["Frames"][1][0] = duration
+    expect_error(write(tmp_path, doc), "frame 1", "duration must be at most 10.0 s")
+
+
+def test_total_duration_is_bounded(tmp_path):
+    doc = good_doc()
+    doc["Frames"] = [list(doc["Frames"][0]) for _ in range(100)]
+    for row in doc["Frames"]:
+        row[0] = 9.0  # each frame within its bound, 891 s in all
+    expect_error(write(tmp_path, doc), "add up to 891 s", "at most 600.0 s")
+
+
+def test_deeply_nested_json(tmp_path):
+    expect_error(write(tmp_path, "[" * 100_000 + "]" * 100_000), "nested too deeply")
+
+
 def test_last_frame_duration_is_ignored(tmp_path):
     doc = good_doc()
     doc["Frames"][-1][0] = 0.0
