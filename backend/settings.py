@@ -7,6 +7,7 @@ and broker; every other knob is MIMICLAB_<NAME>.
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Literal
 
 from pydantic import AliasChoices, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -37,6 +38,22 @@ class Settings(BaseSettings):
     eval_clips: bool = Field(True, description="render a clip at each checkpoint of `train`")
     eval_clip_seconds: float = Field(5.0, gt=0, le=120)
     eval_clip_timeout_s: float = Field(600.0, gt=0)
+    # clip cadence and budget (worker.evalclips): each clip is a fresh process that renders
+    eval_clip_min_interval_s: float = Field(
+        120.0, ge=0, description="seconds between the starts of two clips of a job"
+    )
+    eval_clip_every: int = Field(1, ge=1, description="new checkpoints between two clips")
+    eval_clip_max: int = Field(10, ge=1, description="clips per job, the final one's included")
+    # checkpoint retention in the database (worker.retention), applied as checkpoints arrive
+    checkpoint_keep_last: int = Field(3, ge=1, description="keep a job's newest N checkpoints")
+    checkpoint_keep_every: int = Field(
+        10, ge=0, description="and every Kth checkpoint a job wrote (0: none)"
+    )
+    checkpoint_keep_best: bool = Field(True, description="and the best one by its evaluation")
+    checkpoint_best_metric: str = Field(
+        "return.mean", min_length=1, description="dotted key of the run's eval/iter_<step>.json"
+    )
+    checkpoint_best_mode: Literal["max", "min"] = "max"
     # longer than any job may run: Redis must never redeliver the message of a running job
     visibility_timeout_s: int = 30 * 24 * 3600
 

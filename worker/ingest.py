@@ -65,6 +65,11 @@ class RunIngest:
                 s.execute(select(Clip.name, Clip.sha256).where(Clip.job_id == job_id)).all()
             )
 
+    @property
+    def clip_names(self) -> set[str]:
+        """Names of the job's clips in the database."""
+        return set(self._clips)
+
     def poll(self, final: bool = False) -> None:
         self.metrics()
         self.checkpoints()

@@ -25,7 +25,7 @@ from backend.queue import JobQueue
 from backend.settings import Settings
 from mimic.jobs import RunDir
 from mimic.jobs.runner import EXIT_BAD_CONFIG, EXIT_OK, EXIT_STOPPED
-from worker.evalclips import EvalClips
+from worker.evalclips import ClipCadence, EvalClips
 from worker.ingest import RunIngest, checkpoint_step, log_tail, read_progress, read_result
 from worker.processes import die_with_parent, is_run_of, kill_group, mimic_command
 
@@ -100,6 +100,12 @@ class Supervisor:
                 mimic_command(),
                 self.settings.eval_clip_seconds,
                 self.settings.eval_clip_timeout_s,
+                ClipCadence(
+                    self.settings.eval_clip_min_interval_s,
+                    self.settings.eval_clip_every,
+                    self.settings.eval_clip_max,
+                ),
+                stored=ingest.clip_names,
             )
         log_path = run_dir / "log.txt"
         env = dict(os.environ, PYTHONUNBUFFERED="1")
@@ -132,7 +138,10 @@ class Supervisor:
                     if clips is not None and stop.reason is None:
                         clips.poll()
                 elif not (
-                    rc == EXIT_OK and clips is not None and not pulse.cancel and clips.poll()
+                    rc == EXIT_OK
+                    and clips is not None
+                    and not pulse.cancel
+                    and clips.poll(final=True)
                 ):
                     break  # (a finished training run first gets its final checkpoint's clip)
                 time.sleep(self.settings.poll_interval_s)
