@@ -17,6 +17,7 @@ from backend.db import Database
 from backend.models import ApiToken, utcnow
 
 PREFIX = "mlt_"
+PREFIX_LEN = 10  # characters of a token kept in clear to name it in listings
 bearer = HTTPBearer(auto_error=False, description="a token from `mimiclab token create`")
 
 
@@ -28,8 +29,43 @@ def create_token(db: Database, name: str) -> str:
     """A new token; only its digest is stored, so this is the one time it can be shown."""
     token = PREFIX + secrets.token_urlsafe(32)
     with db.session() as s:
-        s.add(ApiToken(name=name, token_hash=hash_token(token), prefix=token[:10]))
+        s.add(ApiToken(name=name, token_hash=hash_token(token), prefix=token[:PREFIX_LEN]))
     return token
+
+
+def list_tokens(db: Database, include_revoked: bool = False) -> list[ApiToken]:
+    with db.session() as s:
+        query = select(ApiToken).order_by(ApiToken.id)
+        if not include_revoked:
+            query = query.where(ApiToken.revoked_at.is_(None))
+        return list(s.scalars(query))
+
+
+def revoke_token(db: Database, ref: str) -> ApiToken:
+    """Revoke the token with this id, or the one whose listed prefix is or starts with `ref`,
+    or that is `ref`. The next request that presents it gets 401: every request looks its
+    token up. ValueError when none or several match, or it is revoked already."""
+    with db.session() as s:
+        if ref.isdigit():
+            found = [t for t in [s.get(ApiToken, int(ref))] if t is not None]
+        elif ref.startswith(PREFIX) and len(ref) > len(PREFIX):
+            head = ref[:PREFIX_LEN]
+            query = select(ApiToken).where(ApiToken.prefix.startswith(head, autoescape=True))
+            found = list(s.scalars(query))
+            if len(ref) > PREFIX_LEN:  # the whole token was given
+                found = [t for t in found if t.token_hash == hash_token(ref)]
+        else:
+            raise ValueError(f"{ref!r}: expected a token id or a token prefix like {PREFIX}abc123")
+        if not found:
+            raise ValueError(f"no token {ref!r}")
+        if len(found) > 1:
+            ids = ", ".join(str(t.id) for t in found)
+            raise ValueError(f"{ref!r} matches several tokens ({ids}); revoke by id")
+        token = found[0]
+        if token.revoked_at is not None:
+            raise ValueError(f"token {token.id} ({token.name!r}) is already revoked")
+        token.revoked_at = utcnow()
+        return token
 
 
 def count_tokens(db: Database) -> int:

@@ -34,6 +34,12 @@ def main(argv: list[str] | None = None) -> int:
     create = token.add_parser("create", help="print a new token (its last line)")
     create.add_argument("--name", required=True)
     create.set_defaults(func=cmd_token_create)
+    listing = token.add_parser("list", help="the tokens: id, name, prefix, created, last used")
+    listing.add_argument("--all", action="store_true", help="revoked ones too")
+    listing.set_defaults(func=cmd_token_list)
+    revoke = token.add_parser("revoke", help="revoke a token; the API refuses it at once")
+    revoke.add_argument("token", help="its id or the prefix `token list` shows (mlt_...)")
+    revoke.set_defaults(func=cmd_token_revoke)
 
     def client_args(p: argparse.ArgumentParser) -> None:
         p.add_argument("--url", default=os.environ.get("MIMICLAB_URL"), help="$MIMICLAB_URL")
@@ -94,6 +100,30 @@ def cmd_token_create(args) -> int:
     token = create_token(_database(Settings()), args.name)
     print(f"token {args.name!r} created; it is shown only this once:")
     print(token)
+    return 0
+
+
+def cmd_token_list(args) -> int:
+    from backend.auth import list_tokens
+
+    def when(at) -> str:
+        return at.strftime("%Y-%m-%d %H:%M") if at else "-"
+
+    print(f"{'id':>4}  {'name':<20} {'prefix':<12} {'created':<16}  {'last used':<16}  state")
+    for t in list_tokens(_database(Settings()), include_revoked=args.all):
+        state = f"revoked {when(t.revoked_at)}" if t.revoked_at else "active"
+        print(
+            f"{t.id:>4}  {t.name[:20]:<20} {t.prefix + '...':<12} {when(t.created_at):<16}  "
+            f"{when(t.last_used_at):<16}  {state}"
+        )
+    return 0
+
+
+def cmd_token_revoke(args) -> int:
+    from backend.auth import revoke_token
+
+    token = revoke_token(_database(Settings()), args.token)
+    print(f"token {token.id} ({token.name!r}, {token.prefix}...) revoked")
     return 0
 
 
