@@ -192,12 +192,17 @@ class Clip(Base):
 
 
 class Checkpoint(Base):
+    """A job's checkpoints as they arrive; the retention policy (worker.retention) deletes
+    the ones it need not keep, so `seq` (1, 2, ... in order of arrival) keeps counting."""
+
     __tablename__ = "checkpoints"
     __table_args__ = (UniqueConstraint("job_id", "filename", name="uq_checkpoints_job_file"),)
 
     id: Mapped[str] = mapped_column(String(32), primary_key=True, default=opaque_id)
     job_id: Mapped[int] = mapped_column(ForeignKey("jobs.id", ondelete="CASCADE"), index=True)
     step: Mapped[int] = mapped_column(BigInteger)
+    seq: Mapped[int]
+    eval_value: Mapped[float | None] = mapped_column(Float)  # the run's evaluation at `step`
     filename: Mapped[str] = mapped_column(String(200))
     size: Mapped[int] = mapped_column(BigInteger)
     sha256: Mapped[str] = mapped_column(String(64))

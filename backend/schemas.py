@@ -4,7 +4,7 @@ from datetime import datetime
 from typing import Annotated, Any, Literal
 
 from fastapi import Path
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, computed_field
 
 
 def _no_nul(value: str) -> str:
@@ -23,9 +23,18 @@ OpaqueId = Annotated[str, Path(pattern=r"^[0-9a-f]{32}$")]
 
 
 class Progress(BaseModel):
+    """As the run reports it, against the limit that binds (iterations, seconds, samples...)."""
+
     done: float | None
     total: float | None
     unit: str | None
+
+    @computed_field(description="done / total in [0, 1]; null while either is unknown")
+    @property
+    def fraction(self) -> float | None:
+        if self.done is None or not self.total or self.total <= 0:
+            return None
+        return min(1.0, max(0.0, self.done / self.total))
 
 
 class JobSubmit(BaseModel):
@@ -84,8 +93,19 @@ class JobEventOut(BaseModel):
     message: str
 
 
+class Storage(BaseModel):
+    """What a job's artifacts take in the database (checkpoints after retention)."""
+
+    checkpoints: int
+    checkpoint_bytes: int
+    clips: int
+    clip_bytes: int = Field(description="videos and posters")
+    total_bytes: int
+
+
 class JobDetail(JobOut):
     events: list[JobEventOut]
+    storage: Storage
 
 
 class JobPage(BaseModel):

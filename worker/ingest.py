@@ -14,12 +14,13 @@ import re
 from pathlib import Path
 from typing import Any
 
-from sqlalchemy import select
+from sqlalchemy import func, select, update
 
 from backend.db import Database
 from backend.metricstore import insert_metrics
 from backend.models import Checkpoint, Clip, Job
 from worker.mp4 import is_complete_mp4
+from worker.retention import Retention, eval_value, prune
 
 CHECKPOINT_NAME = re.compile(r"^ckpt_(\d+)\.pt$")
 
@@ -52,14 +53,32 @@ def metric_rows(job_id: int, row: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 class RunIngest:
-    def __init__(self, db: Database, job_id: int, run_dir: Path):
+    def __init__(
+        self,
+        db: Database,
+        job_id: int,
+        run_dir: Path,
+        retention: Retention | None = None,
+        eval_key: str = "return.mean",
+    ):
+        """`retention`: which checkpoints the database keeps (None: all of them); `eval_key`:
+        the number of a checkpoint's evaluation record that ranks it."""
         self.db, self.job_id, self.run_dir = db, job_id, run_dir
+        self.retention, self.eval_key = retention, eval_key
         self._offset = 0
         self._inode: int | None = None
         self._clip_seen: dict[str, tuple[int, int]] = {}  # name -> (size, mtime_ns) last look
+        self._unscored: dict[str, int] = {}  # checkpoints stored before their evaluation
         with db.session() as s:
             self._checkpoints = set(
                 s.scalars(select(Checkpoint.filename).where(Checkpoint.job_id == job_id))
+            )
+            # files at or below the newest stored step that are not stored were pruned
+            self._floor = s.scalar(
+                select(func.max(Checkpoint.step)).where(Checkpoint.job_id == job_id)
+            )
+            self._seq = (
+                s.scalar(select(func.max(Checkpoint.seq)).where(Checkpoint.job_id == job_id)) or 0
             )
             self._clips = dict(
                 s.execute(select(Clip.name, Clip.sha256).where(Clip.job_id == job_id)).all()
@@ -108,19 +127,25 @@ class RunIngest:
         folder = self.run_dir / "checkpoints"
         if not folder.is_dir():
             return
+        changed = self._score()
         for path in sorted(folder.iterdir()):
             step = checkpoint_step(path.name)
             if step is None or path.name in self._checkpoints:
                 continue
+            if self._floor is not None and step <= self._floor:
+                continue  # stored once, then pruned by the retention policy
             try:
                 data = path.read_bytes()
             except FileNotFoundError:  # pruned by the run meanwhile
                 continue
+            score = self._eval_value(step)
             with self.db.session() as s:
                 s.add(
                     Checkpoint(
                         job_id=self.job_id,
                         step=step,
+                        seq=self._seq + 1,
+                        eval_value=score,
                         filename=path.name,
                         size=len(data),
                         sha256=hashlib.sha256(data).hexdigest(),
@@ -130,7 +155,45 @@ class RunIngest:
                 job = s.get(Job, self.job_id)
                 if job.checkpoint_step is None or step > job.checkpoint_step:
                     job.checkpoint_step = step
+            self._seq += 1
+            self._floor = step
             self._checkpoints.add(path.name)
+            if score is None:
+                self._unscored[path.name] = step
+            changed = True
+        if changed and self.retention is not None:
+            with self.db.session() as s:
+                for name in prune(s, self.job_id, self.retention):
+                    self._unscored.pop(name, None)
+
+    def _eval_value(self, step: int) -> float | None:
+        """The run's evaluation of the checkpoint at `step`: eval/iter_<step>.json, or the
+        final record (written after the last checkpoint) when it is of that step."""
+        for name in (f"iter_{step:08d}", "final"):
+            try:
+                record = json.loads((self.run_dir / "eval" / f"{name}.json").read_text())
+            except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
+                continue
+            if isinstance(record, dict) and record.get("iteration") == step:
+                return eval_value(record, self.eval_key)
+        return None
+
+    def _score(self) -> bool:
+        """Store evaluations that appeared after their checkpoint; whether any did."""
+        found = {}
+        for name, step in self._unscored.items():
+            if (value := self._eval_value(step)) is not None:
+                found[name] = value
+        if found:
+            with self.db.session() as s:
+                for name, value in found.items():
+                    s.execute(
+                        update(Checkpoint)
+                        .where(Checkpoint.job_id == self.job_id, Checkpoint.filename == name)
+                        .values(eval_value=value)
+                    )
+                    del self._unscored[name]
+        return bool(found)
 
     # -- clips ---------------------------------------------------------------------------
     def clips(self, final: bool = False) -> None:
@@ -166,11 +229,21 @@ class RunIngest:
 
 
 def read_progress(run_dir: Path) -> dict[str, Any] | None:
+    """progress.json as the run wrote it ({done, total, unit}: the unit is that of the limit
+    that binds, e.g. "iterations", "s", "samples"); None unless done and total are finite
+    numbers."""
     try:
         doc = json.loads((run_dir / "progress.json").read_text())
-    except (FileNotFoundError, json.JSONDecodeError):
+    except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
         return None
-    return doc if isinstance(doc, dict) else None
+    if not isinstance(doc, dict):
+        return None
+    numbers = [doc.get("done"), doc.get("total")]
+    if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in numbers):
+        return None
+    if not all(math.isfinite(v) for v in numbers):
+        return None
+    return {"done": float(numbers[0]), "total": float(numbers[1]), "unit": str(doc.get("unit", ""))}
 
 
 def read_result(run_dir: Path) -> dict[str, Any] | None:

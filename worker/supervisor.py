@@ -28,6 +28,7 @@ from mimic.jobs.runner import EXIT_BAD_CONFIG, EXIT_OK, EXIT_STOPPED
 from worker.evalclips import ClipCadence, EvalClips
 from worker.ingest import RunIngest, checkpoint_step, log_tail, read_progress, read_result
 from worker.processes import die_with_parent, is_run_of, kill_group, mimic_command
+from worker.retention import Retention
 
 log = logging.getLogger("mimiclab.worker")
 
@@ -92,7 +93,13 @@ class Supervisor:
         return step
 
     def _supervise(self, job_id: int, run_dir: Path, kind: str) -> str | None:
-        ingest = RunIngest(self.db, job_id, run_dir)
+        ingest = RunIngest(
+            self.db,
+            job_id,
+            run_dir,
+            Retention.from_settings(self.settings),
+            self.settings.checkpoint_best_metric,
+        )
         clips = None
         if kind == "train" and self.settings.eval_clips:
             clips = EvalClips(

@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 
 from backend import lifecycle, references
 from backend.deps import AppSettings, DbSession, Queue, job_or_404
-from backend.models import Experiment, Job, JobEvent, utcnow
+from backend.models import Checkpoint, Clip, Experiment, Job, JobEvent, utcnow
 from backend.schemas import (
     INT32_MAX,
     JobClone,
@@ -24,6 +24,7 @@ from backend.schemas import (
     KindOut,
     Progress,
     RowId,
+    Storage,
 )
 from backend.settings import Settings
 from mimic.jobs import job_kinds
@@ -144,11 +145,36 @@ def list_jobs(
     )
 
 
+def storage(s: Session, job_id: int) -> Storage:
+    ckpts, ckpt_bytes = s.execute(
+        select(func.count(Checkpoint.id), func.coalesce(func.sum(Checkpoint.size), 0)).where(
+            Checkpoint.job_id == job_id
+        )
+    ).one()
+    clip_size = Clip.size + func.coalesce(func.length(Clip.poster), 0)
+    clips, clip_bytes = s.execute(
+        select(func.count(Clip.id), func.coalesce(func.sum(clip_size), 0)).where(
+            Clip.job_id == job_id
+        )
+    ).one()
+    return Storage(
+        checkpoints=ckpts,
+        checkpoint_bytes=ckpt_bytes,
+        clips=clips,
+        clip_bytes=clip_bytes,
+        total_bytes=ckpt_bytes + clip_bytes,
+    )
+
+
 @router.get("/jobs/{job_id}")
 def get_job(job_id: RowId, s: DbSession) -> JobDetail:
     job = job_or_404(s, job_id)
     events = s.scalars(select(JobEvent).where(JobEvent.job_id == job_id).order_by(JobEvent.id))
-    return JobDetail(**job_out(job), events=[JobEventOut.model_validate(e) for e in events])
+    return JobDetail(
+        **job_out(job),
+        events=[JobEventOut.model_validate(e) for e in events],
+        storage=storage(s, job_id),
+    )
 
 
 @router.post("/jobs/{job_id}/cancel", responses={409: {"description": "already finished"}})

@@ -22,6 +22,7 @@ def job_with_artifacts(svc) -> tuple[int, str, bytes, str, bytes]:
         cp = Checkpoint(
             job_id=job.id,
             step=40,
+            seq=1,
             filename="ckpt_00000040.pt",
             data=ckpt,
             size=len(ckpt),
