@@ -1,13 +1,16 @@
 """The FastAPI application: /api (token required except health/ready) and the dashboard."""
 
-from fastapi import APIRouter, Depends, FastAPI
+from fastapi import APIRouter, Depends, FastAPI, Request, Response
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import HTMLResponse
+from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import TimeoutError as PoolTimeout
 from starlette.middleware.trustedhost import TrustedHostMiddleware
 
 from backend.auth import require_token
 from backend.db import Database
+from backend.gate import InflightGate, SecurityHeaders, StrictJson
 from backend.limits import BodySizeLimit
 from backend.queue import JobQueue
 from backend.routes import artifacts, experiments, health, jobs, metrics, motions, workers
@@ -33,7 +36,7 @@ def create_app(
         redoc_url=None,
     )
     app.state.settings = settings
-    app.state.db = db or Database(settings.db_url)
+    app.state.db = db or Database.from_settings(settings)
     app.state.queue = queue or JobQueue(settings)
 
     app.include_router(health.router, prefix="/api")
@@ -51,7 +54,14 @@ def create_app(
         def not_built() -> HTMLResponse:
             return HTMLResponse(NOT_BUILT)
 
-    # Outermost last: trusted hosts, then CORS, then body limits.
+    # A database that is busy or restarting is a 503 to retry, not a 500 (and not a reset
+    # keep-alive connection).
+    app.add_exception_handler(OperationalError, _database_unavailable)
+    app.add_exception_handler(PoolTimeout, _database_unavailable)
+
+    # Outermost last: security headers, trusted hosts, CORS, the in-flight gate, body limits,
+    # then strict JSON (it reads the body through the limit).
+    app.add_middleware(StrictJson)
     upload_limit = settings.max_upload_bytes + MULTIPART_OVERHEAD
     app.add_middleware(
         BodySizeLimit,
@@ -66,5 +76,14 @@ def create_app(
             allow_headers=["Authorization", "Content-Type", "Last-Event-ID", "Range"],
             expose_headers=["Content-Range", "Accept-Ranges"],
         )
+    app.add_middleware(
+        InflightGate, limit=settings.api_max_inflight, wait_s=settings.api_queue_timeout_s
+    )
     app.add_middleware(TrustedHostMiddleware, allowed_hosts=settings.allowed_hosts)
+    app.add_middleware(SecurityHeaders)
     return app
+
+
+async def _database_unavailable(request: Request, exc: Exception) -> Response:
+    detail = f"the database is unavailable or busy ({type(exc).__name__}); retry shortly"
+    return JSONResponse({"detail": detail}, 503, headers={"Retry-After": "1"})

@@ -81,15 +81,14 @@ def require_token(
         raise HTTPException(401, "missing bearer token", headers={"WWW-Authenticate": "Bearer"})
     db: Database = request.app.state.db
     digest = hash_token(credentials.credentials)
-    with db.session() as s:
+    with db.read_session() as s:  # a read: no write lock per request on SQLite
         token = s.scalar(
             select(ApiToken).where(ApiToken.token_hash == digest, ApiToken.revoked_at.is_(None))
         )
-        if token is None:
-            raise HTTPException(
-                401, "invalid or revoked token", headers={"WWW-Authenticate": "Bearer"}
-            )
-        now = utcnow()
-        if token.last_used_at is None or now - token.last_used_at > timedelta(minutes=1):
+    if token is None:
+        raise HTTPException(401, "invalid or revoked token", headers={"WWW-Authenticate": "Bearer"})
+    now = utcnow()
+    if token.last_used_at is None or now - token.last_used_at > timedelta(minutes=1):
+        with db.session() as s:
             s.execute(update(ApiToken).where(ApiToken.id == token.id).values(last_used_at=now))
-        return token.id
+    return token.id

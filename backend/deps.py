@@ -24,8 +24,11 @@ def get_queue(request: Request) -> JobQueue:
     return request.app.state.queue
 
 
-def get_session(db: Annotated[Database, Depends(get_db)]) -> Iterator[Session]:
-    with db.session() as s:
+def get_session(request: Request) -> Iterator[Session]:
+    """GET and HEAD read (no write lock on SQLite); every other method may write."""
+    db: Database = request.app.state.db
+    sessions = db.read_session if request.method in ("GET", "HEAD") else db.session
+    with sessions() as s:
         yield s
 
 

@@ -5,6 +5,7 @@ $MIMICLAB_HOME (default ~/.mimiclab). DATABASE_URL and BROKER_URL switch to a se
 and broker; every other knob is MIMICLAB_<NAME>.
 """
 
+import os
 from functools import lru_cache
 from pathlib import Path
 from typing import Literal
@@ -69,6 +70,24 @@ class Settings(BaseSettings):
     # where the server is the researcher's own machine and single-user.
     allow_server_paths: bool | None = None
 
+    # load and supervision (issue 11)
+    api_max_inflight: int = Field(
+        16, ge=1, description="API requests served at once; more wait in the event loop"
+    )
+    api_queue_timeout_s: float = Field(
+        15.0, gt=0, description="a request waiting longer for its turn gets 503 + Retry-After"
+    )
+    db_pool_size: int = Field(24, ge=1, description="connections per process, and as many more")
+    sqlite_busy_timeout_s: float = Field(10.0, gt=0, description="wait for SQLite's write lock")
+    run_memory_limit_mb: int = Field(
+        default_factory=lambda: _default_run_memory_mb(),
+        ge=0,
+        description="address-space limit of one run (RLIMIT_AS); 0: none",
+    )
+    worker_restart_backoff_max_s: float = Field(
+        30.0, gt=0, description="`serve` restarts a dead worker after 1, 2, 4, ... s up to this"
+    )
+
     @property
     def server_paths_allowed(self) -> bool:
         if self.allow_server_paths is not None:
@@ -94,6 +113,12 @@ class Settings(BaseSettings):
     @property
     def broker_folder(self) -> Path:
         return self.home / "broker"
+
+
+def _default_run_memory_mb() -> int:
+    """Three quarters of the machine's memory: one run cannot take all of it."""
+    pages, size = os.sysconf("SC_PHYS_PAGES"), os.sysconf("SC_PAGE_SIZE")
+    return int(pages * size * 0.75) >> 20
 
 
 @lru_cache

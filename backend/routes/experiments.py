@@ -2,6 +2,7 @@
 
 from fastapi import APIRouter, HTTPException
 from sqlalchemy import func, select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from backend.deps import DbSession
@@ -31,12 +32,20 @@ def name_free(s: Session, name: str, own_id: int | None = None) -> None:
         raise HTTPException(409, f"an experiment named {name!r} exists already")
 
 
+def flush_unique_name(s: Session, name: str) -> None:
+    """Flush, and 409 when a concurrent request took the name since name_free looked."""
+    try:
+        s.flush()
+    except IntegrityError:  # (the session is rolled back on the way out)
+        raise HTTPException(409, f"an experiment named {name!r} exists already") from None
+
+
 @router.post("/experiments", status_code=201, responses={409: {"description": "name taken"}})
 def create_experiment(body: ExperimentIn, s: DbSession) -> ExperimentOut:
     name_free(s, body.name)
     e = Experiment(name=body.name, tags=body.tags, notes=body.notes)
     s.add(e)
-    s.flush()
+    flush_unique_name(s, body.name)
     return experiment_out(s, e)
 
 
@@ -67,5 +76,5 @@ def update_experiment(experiment_id: RowId, body: ExperimentPatch, s: DbSession)
         e.tags = body.tags
     if body.notes is not None:
         e.notes = body.notes
-    s.flush()
+    flush_unique_name(s, e.name)
     return experiment_out(s, e)

@@ -9,7 +9,8 @@ router = APIRouter(tags=["health"])
 
 
 @router.get("/health")
-def health() -> dict[str, str]:
+async def health() -> dict[str, str]:
+    """Answers from the event loop: no thread or database, so it answers under any load."""
     return {"status": "ok"}
 
 

@@ -64,7 +64,7 @@ def get_metrics(
 
 
 def _poll(db: Database, job_id: int, names: list[str] | None, after: int):
-    with db.session() as s:
+    with db.read_session() as s:
         # state first: a terminal state read here means every row is already visible below
         state = s.scalar(select(Job.state).where(Job.id == job_id))
         cond = [Metric.job_id == job_id, Metric.id > after]
@@ -96,13 +96,19 @@ async def stream_metrics(
     job changes state, `end` once it has finished and every row was sent; comments keep the
     connection alive."""
     db: Database = request.app.state.db
-    with db.session() as s:
-        job_or_404(s, job_id)
     wanted = parse_names(names)
     if last_event_id is not None:
-        if not last_event_id.isdigit():
+        if not (last_event_id.isascii() and last_event_id.isdigit()):
             raise HTTPException(422, "Last-Event-ID must be a metric row id")
+        if int(last_event_id) > INT64:
+            raise HTTPException(422, f"Last-Event-ID must be at most {INT64} (a metric row id)")
         after = int(last_event_id)
+
+    def check_job() -> None:
+        with db.read_session() as s:
+            job_or_404(s, job_id)
+
+    await run_in_threadpool(check_job)  # (not on the event loop: the database may wait)
 
     async def events():
         last, last_state = after, None

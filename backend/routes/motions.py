@@ -11,6 +11,7 @@ import numpy as np
 from fastapi import APIRouter, File, Form, HTTPException, UploadFile
 from fastapi import Path as PathParam
 from sqlalchemy import select
+from sqlalchemy.exc import IntegrityError
 
 from backend.deps import AppSettings, DbSession
 from backend.models import MotionUpload
@@ -20,7 +21,9 @@ from mimic.motion import Motion, MotionFormatError, load_motion, shipped_motions
 
 router = APIRouter(tags=["motions"])
 VIEWER_HZ = 30.0
-NAME_PATTERN = r"^[A-Za-z0-9_.-]{1,100}$"
+VIEWER_MAX_FRAMES = 3600  # a longer clip is shown at a lower rate: the response stays bounded
+# not "." or "..", and never starting with a dot: a name may end up in a file name
+NAME_PATTERN = r"^[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}$"
 MotionName = Annotated[str, PathParam(pattern=NAME_PATTERN)]
 
 
@@ -81,12 +84,13 @@ def get_motion(name: MotionName, s: DbSession) -> MotionDetail:
         if upload is None:
             raise HTTPException(404, f"no motion {name!r}")
         motion, source, motion_id = parse_upload(upload.text, name), "uploaded", upload.id
-    times = np.arange(0.0, motion.duration + 1e-9, 1.0 / VIEWER_HZ)
+    fps = min(VIEWER_HZ, (VIEWER_MAX_FRAMES - 1) / motion.duration)
+    times = np.arange(0.0, motion.duration + 1e-9, 1.0 / fps)[:VIEWER_MAX_FRAMES]
     positions, _ = forward_kinematics(motion.skeleton, motion.sample_pose(times))
     joints = motion.skeleton.joints
     return MotionDetail(
         **summary(motion, name, source, motion_id).model_dump(),
-        fps=VIEWER_HZ,
+        fps=fps,
         joint_names=[j.name for j in joints],
         parents=[j.parent for j in joints],
         frames=np.round(positions, 4).tolist(),
@@ -102,13 +106,14 @@ def get_motion(name: MotionName, s: DbSession) -> MotionDetail:
         422: {"description": "not a valid clip"},
     },
 )
-async def upload_motion(
+def upload_motion(
     s: DbSession,
     settings: AppSettings,
     file: Annotated[UploadFile, File(description="a DeepMimic motion file (JSON)")],
     name: Annotated[str | None, Form(pattern=NAME_PATTERN)] = None,
 ) -> MotionOut:
-    data = await file.read(settings.max_upload_bytes + 1)
+    # a plain def: parsing and the database run on a worker thread, not the event loop
+    data = file.file.read(settings.max_upload_bytes + 1)
     if len(data) > settings.max_upload_bytes:
         raise HTTPException(
             413, f"motion file is over the limit of {settings.max_upload_bytes} bytes"
@@ -137,5 +142,8 @@ async def upload_motion(
         loop=motion.loop,
     )
     s.add(upload)
-    s.flush()
+    try:
+        s.flush()
+    except IntegrityError:  # taken by a concurrent upload since the check above
+        raise HTTPException(409, f"a motion named {name!r} exists already") from None
     return summary(motion, name, "uploaded", upload.id)

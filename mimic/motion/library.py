@@ -16,8 +16,11 @@ def shipped_motions() -> dict[str, Path]:
 def motion_path(name_or_path: str | os.PathLike) -> Path:
     """A shipped clip's short name ("walk", "humanoid3d_walk") or a path to a clip file."""
     path = Path(name_or_path)
-    if path.is_file():
-        return path
+    try:
+        if path.is_file():
+            return path
+    except OSError:  # e.g. a name longer than the file system takes: not a file
+        pass
     shipped = shipped_motions()
     name = str(name_or_path).removeprefix("humanoid3d_").removesuffix(".txt")
     if name in shipped:
