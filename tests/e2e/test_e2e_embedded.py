@@ -91,7 +91,7 @@ def test_render_job_end_to_end_with_clip_ranges(served):
     job_id = served.submit("render", {"motion": "walk", "seconds": 1, "width": 64, "height": 64})
     job = served.wait(job_id, {"succeeded", "failed"})
     assert job["state"] == "succeeded", job
-    assert job["progress"] == {"done": 30.0, "total": 30.0, "unit": "frames"}
+    assert job["progress"] == {"done": 30.0, "total": 30.0, "unit": "frames", "fraction": 1.0}
     (clip,) = served.http.get(f"/api/jobs/{job_id}/clips").json()
     full = served.http.get(clip["video_url"]).content
     part = served.http.get(clip["video_url"], headers={"Range": "bytes=0-15"})
