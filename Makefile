@@ -14,10 +14,14 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP)
 
-# The dashboard: TypeScript compiled by tsc into frontend/dist, which the API serves.
+# The dashboard: TypeScript + preact bundled by Vite into frontend/dist, which the API serves at /.
 FRONTEND_DIST := frontend/dist/index.html
-$(FRONTEND_DIST): frontend/package-lock.json frontend/tsconfig.json frontend/build.mjs $(wildcard frontend/src/*.ts frontend/public/*)
-	cd frontend && npm ci --no-audit --no-fund --loglevel=error && npm run --silent build
+FRONTEND_SRC := $(shell find frontend/src -type f 2>/dev/null)
+frontend/node_modules/.package-lock.json: frontend/package-lock.json
+	cd frontend && npm ci --no-audit --no-fund --loglevel=error
+
+$(FRONTEND_DIST): frontend/node_modules/.package-lock.json frontend/tsconfig.json frontend/vite.config.ts frontend/index.html $(FRONTEND_SRC)
+	cd frontend && npm run --silent build
 
 frontend: $(FRONTEND_DIST)
 
@@ -25,7 +29,9 @@ frontend: $(FRONTEND_DIST)
 run: install frontend
 	$(BIN)/mimiclab serve
 
+# vitest (the dashboard's data transforms), then pytest (its browser tests included)
 test: install frontend
+	cd frontend && npx vitest run
 	$(BIN)/python -m pytest
 
 lint: install

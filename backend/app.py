@@ -13,7 +13,16 @@ from backend.db import Database
 from backend.gate import InflightGate, SecurityHeaders, StrictJson
 from backend.limits import BodySizeLimit
 from backend.queue import JobQueue
-from backend.routes import artifacts, experiments, health, jobs, metrics, motions, workers
+from backend.routes import (
+    artifacts,
+    dashboard,
+    experiments,
+    health,
+    jobs,
+    metrics,
+    motions,
+    workers,
+)
 from backend.settings import Settings
 
 MULTIPART_OVERHEAD = 64 * 1024  # boundaries and part headers around an upload
@@ -41,7 +50,7 @@ def create_app(
 
     app.include_router(health.router, prefix="/api")
     protected = APIRouter(prefix="/api", dependencies=[Depends(require_token)])
-    for module in (jobs, experiments, metrics, artifacts, motions, workers):
+    for module in (jobs, experiments, metrics, artifacts, motions, workers, dashboard):
         protected.include_router(module.router)
     app.include_router(protected)
 

@@ -1,7 +1,6 @@
 """`mimiclab serve` on embedded defaults (SQLite + filesystem transport, one worker): the
 README's run path, used over HTTP and through the `mimiclab` client, as a person would."""
 
-import shutil
 import signal
 import subprocess
 import sys
@@ -177,35 +176,6 @@ def test_render_of_an_uploaded_motion(served):
     job = served.wait(job_id, {"succeeded", "failed"})
     assert job["state"] == "succeeded", job["error"]
     assert len(served.http.get(f"/api/jobs/{job_id}/clips").json()) == 1
-
-
-def test_dashboard_shows_a_finished_job_in_chromium(served, tmp_path):
-    """A real browser signs in by link, opens a job and shows its state, chart and clip."""
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if chromium is None or not (REPO / "frontend" / "dist" / "index.html").exists():
-        pytest.skip("needs chromium and the built dashboard (make frontend)")
-    job_id = served.submit("synthetic", {**SYNTHETIC, "steps": 20})
-    served.wait(job_id, {"succeeded"})
-    render = served.submit("render", {"motion": "walk", "seconds": 1, "width": 64, "height": 64})
-    served.wait(render, {"succeeded"})
-
-    def dom(next_path: str) -> str:
-        url = f"{served.url}/#token={served.token}&next={next_path}"
-        args = [chromium, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run"]
-        # no calls home: this machine's closed network refuses them, many at a time
-        args += [
-            "--disable-background-networking",
-            "--disable-component-update",
-            "--disable-sync",
-            f"--user-data-dir={tmp_path / 'chromium'}",
-        ]
-        args += ["--virtual-time-budget=8000", "--dump-dom", url]
-        return subprocess.run(args, capture_output=True, text=True, timeout=60).stdout
-
-    page = dom(f"/jobs/{job_id}")
-    assert f"Job {job_id}: synthetic" in page and "succeeded" in page
-    assert page.count('class="line"') == 2  # loss and grad_norm charts
-    assert "<video" in dom(f"/jobs/{render}")
 
 
 def test_a_failing_run_is_failed_with_its_reason(served, tmp_path):

@@ -1,0 +1,154 @@
+"""What the dashboard reads beyond the core API: a slim, searchable jobs table, where to start
+following a job's metric stream, and a run's evaluation records.
+
+The table leaves out configs (a train config is a few KB; a page of them would dominate the
+response) and reports each job's motion instead, so it stays fast with many thousands of jobs.
+"""
+
+import json
+from datetime import datetime
+from pathlib import Path
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Query
+from pydantic import BaseModel, Field
+from sqlalchemy import String, cast, func, or_, select
+
+from backend.deps import AppSettings, DbSession, job_or_404
+from backend.models import Job, Metric
+from backend.routes.jobs import job_out
+from backend.schemas import INT32_MAX, JobState, Progress, RowId
+
+router = APIRouter(tags=["dashboard"])
+
+
+class JobRow(BaseModel):
+    id: int
+    kind: str
+    name: str | None
+    experiment_id: int | None
+    state: str
+    cancel_requested: bool
+    attempts: int
+    max_attempts: int
+    progress: Progress
+    motion: str | None
+    created_at: datetime
+    run_s: float | None
+
+
+class JobTable(BaseModel):
+    items: list[JobRow]
+    total: int
+    counts: dict[str, int] = {}
+    kinds: list[str] = []
+
+
+class MetricCursor(BaseModel):
+    last_id: int = Field(description="the newest metric row id of the job (0: none yet)")
+
+
+class EvalRecord(BaseModel):
+    name: str
+    iteration: int | None
+    samples: int | None
+    summary: dict[str, float]
+
+
+def motion_of(config: dict[str, Any]) -> str | None:
+    """The clip a job imitates or plays: `motion` of a render job, `env.kwargs.motion` of a
+    training run; a resolved file path is shown by its file name."""
+    env = config.get("env")
+    kwargs = env.get("kwargs") if isinstance(env, dict) else None
+    value = config.get("motion") or (kwargs.get("motion") if isinstance(kwargs, dict) else None)
+    if not isinstance(value, str):
+        return None
+    return Path(value).stem.removeprefix("humanoid3d_") if "/" in value else value
+
+
+def _like(q: str) -> str:
+    escaped = q.replace("\\", "\\\\").replace("%", "\\%").replace("_", "\\_")
+    return f"%{escaped.lower()}%"
+
+
+@router.get("/dashboard/jobs")
+def job_table(
+    s: DbSession,
+    q: Annotated[
+        str | None, Query(max_length=200, description="id, name, kind or config text")
+    ] = None,
+    state: Annotated[JobState | None, Query()] = None,
+    kind: Annotated[str | None, Query(max_length=64)] = None,
+    experiment_id: Annotated[int | None, Query(ge=1, le=INT32_MAX)] = None,
+    limit: Annotated[int, Query(ge=1, le=500)] = 100,
+    offset: Annotated[int, Query(ge=0, le=INT32_MAX)] = 0,
+) -> JobTable:
+    cond = []
+    if kind:
+        cond.append(Job.kind == kind)
+    if experiment_id is not None:
+        cond.append(Job.experiment_id == experiment_id)
+    if q and q.strip():
+        pattern = _like(q.strip())
+        text = or_(
+            func.lower(Job.name).like(pattern, escape="\\"),
+            func.lower(Job.kind).like(pattern, escape="\\"),
+            func.lower(cast(Job.config, String)).like(pattern, escape="\\"),
+        )
+        cond.append(or_(Job.id == int(q), text) if q.strip().isdigit() else text)
+    # counts per state of the other filters, so the state chips say what each would show
+    counts = dict(s.execute(select(Job.state, func.count()).where(*cond).group_by(Job.state)).all())
+    if state is not None:
+        cond.append(Job.state == state)
+    total = s.scalar(select(func.count(Job.id)).where(*cond)) or 0
+    jobs = s.scalars(
+        select(Job).where(*cond).order_by(Job.id.desc()).limit(limit).offset(offset)
+    ).all()
+    kinds = sorted(s.scalars(select(Job.kind).distinct()))
+    items = []
+    for job in jobs:
+        out = job_out(job)
+        items.append(
+            JobRow(
+                **{k: out[k] for k in JobRow.model_fields if k in out}, motion=motion_of(job.config)
+            )
+        )
+    return JobTable(items=items, total=total, counts=counts, kinds=kinds)
+
+
+@router.get("/jobs/{job_id}/metrics/cursor")
+def metric_cursor(job_id: RowId, s: DbSession) -> MetricCursor:
+    """Where a chart that has just read the series starts following the live stream
+    (`?after=last_id`): read this first, then the series, so no point falls in between."""
+    job_or_404(s, job_id)
+    return MetricCursor(
+        last_id=s.scalar(select(func.max(Metric.id)).where(Metric.job_id == job_id)) or 0
+    )
+
+
+@router.get("/jobs/{job_id}/evals")
+def job_evals(job_id: RowId, s: DbSession, settings: AppSettings) -> list[EvalRecord]:
+    """The run's evaluation records (eval/<name>.json: mean of return, length, DTW cost, pose
+    error...) in training order, where this API shares the workers' disk (as for the log)."""
+    job_or_404(s, job_id)
+    folder = settings.runs_dir / str(job_id) / "eval"
+    out = []
+    for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
+        try:
+            record = json.loads(path.read_text())
+        except (OSError, ValueError):
+            continue  # being written (the runner replaces it atomically) or foreign
+        summary = {
+            k: float(v["mean"])
+            for k, v in record.items()
+            if isinstance(v, dict) and isinstance(v.get("mean"), int | float)
+        }
+        out.append(
+            EvalRecord(
+                name=path.stem,
+                iteration=record.get("iteration"),
+                samples=record.get("samples"),
+                summary=summary,
+            )
+        )
+    return sorted(out, key=lambda r: (r.iteration is None, r.iteration or 0, r.name))

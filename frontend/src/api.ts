@@ -1,0 +1,257 @@
+// The REST API with the bearer token the user signed in with (kept in localStorage, sent only
+// in the Authorization header: never in a URL the server would log).
+
+import { SseParser } from "./sse";
+import type { Point, Series } from "./series";
+
+const TOKEN_KEY = "mimiclab.token";
+
+export interface Progress {
+  done: number | null;
+  total: number | null;
+  unit: string | null;
+}
+
+export interface JobEvent {
+  id: number;
+  at: string;
+  type: string;
+  attempt: number;
+  message: string;
+}
+
+export interface Job {
+  id: number;
+  kind: string;
+  name: string | null;
+  experiment_id: number | null;
+  state: string;
+  cancel_requested: boolean;
+  attempts: number;
+  max_attempts: number;
+  worker_id: string | null;
+  progress: Progress;
+  checkpoint_step: number | null;
+  error: string | null;
+  result: Record<string, any> | null;
+  config: Record<string, any>;
+  source_job_id: number | null;
+  created_at: string;
+  started_at: string | null;
+  finished_at: string | null;
+  heartbeat_at: string | null;
+  run_s: number | null;
+  events?: JobEvent[];
+}
+
+export interface JobRow {
+  id: number;
+  kind: string;
+  name: string | null;
+  experiment_id: number | null;
+  state: string;
+  cancel_requested: boolean;
+  attempts: number;
+  max_attempts: number;
+  progress: Progress;
+  motion: string | null;
+  created_at: string;
+  run_s: number | null;
+}
+
+export interface JobTable {
+  items: JobRow[];
+  total: number;
+  counts: Record<string, number>;
+  kinds: string[];
+}
+
+export interface Kind {
+  name: string;
+  description: string;
+  config_schema: Record<string, any>;
+}
+
+export interface Clip {
+  id: string;
+  job_id: number;
+  name: string;
+  size: number;
+  created_at: string;
+  video_url: string;
+  poster_url: string | null;
+}
+
+export interface Checkpoint {
+  id: string;
+  step: number;
+  filename: string;
+  size: number;
+  sha256: string;
+  created_at: string;
+  download_url: string;
+}
+
+export interface MetricName {
+  name: string;
+  count: number;
+  last_step: number;
+}
+
+export interface EvalRecord {
+  name: string;
+  iteration: number | null;
+  samples: number | null;
+  summary: Record<string, number>;
+}
+
+export interface Motion {
+  name: string;
+  source: string;
+  id: string | null;
+  num_frames: number;
+  duration: number;
+  loop: string;
+}
+
+export interface MotionDetail extends Motion {
+  fps: number;
+  joint_names: string[];
+  parents: number[];
+  frames: number[][][];
+}
+
+export interface Worker {
+  id: string;
+  hostname: string;
+  pid: number;
+  state: string;
+  concurrency: number;
+  started_at: string;
+  heartbeat_at: string;
+  running_jobs: number[];
+}
+
+export interface Experiment {
+  id: number;
+  name: string;
+  tags: string[];
+  notes: string;
+  jobs: Record<string, number>;
+}
+
+export class Unauthorized extends Error {}
+
+/** A refused request: its status and the API's `detail` (a 422's list of field errors). */
+export class ApiError extends Error {
+  constructor(public status: number, public detail: unknown) {
+    super(typeof detail === "string" ? detail : JSON.stringify(detail));
+  }
+}
+
+export function token(): string | null {
+  return localStorage.getItem(TOKEN_KEY);
+}
+
+export function setToken(value: string | null): void {
+  if (value) localStorage.setItem(TOKEN_KEY, value);
+  else localStorage.removeItem(TOKEN_KEY);
+}
+
+async function request(path: string, init: RequestInit = {}): Promise<Response> {
+  const headers = new Headers(init.headers);
+  const t = token();
+  if (t) headers.set("Authorization", `Bearer ${t}`);
+  const r = await fetch(path, { ...init, headers });
+  if (r.status === 401) throw new Unauthorized("the API refused the token");
+  if (!r.ok) {
+    const text = await r.text();
+    let detail: unknown = text;
+    try {
+      detail = JSON.parse(text).detail ?? text;
+    } catch {
+      /* plain text */
+    }
+    throw new ApiError(r.status, detail);
+  }
+  return r;
+}
+
+export async function get<T>(path: string, signal?: AbortSignal): Promise<T> {
+  return (await request(path, { signal })).json() as Promise<T>;
+}
+
+export async function getText(path: string): Promise<string> {
+  return (await request(path)).text();
+}
+
+export async function post<T>(path: string, body: unknown = {}): Promise<T> {
+  const r = await request(path, {
+    method: "POST",
+    headers: { "Content-Type": "application/json" },
+    body: JSON.stringify(body),
+  });
+  return r.json() as Promise<T>;
+}
+
+export async function postForm<T>(path: string, form: FormData): Promise<T> {
+  return (await request(path, { method: "POST", body: form })).json() as Promise<T>;
+}
+
+/** An object URL of a protected file (video, poster, checkpoint): media elements and links
+ * cannot send the Authorization header themselves. */
+export async function blobUrl(path: string): Promise<string> {
+  return URL.createObjectURL(await (await request(path)).blob());
+}
+
+export async function download(path: string, filename: string): Promise<void> {
+  const url = await blobUrl(path);
+  const a = document.createElement("a");
+  a.href = url;
+  a.download = filename;
+  a.click();
+  setTimeout(() => URL.revokeObjectURL(url), 10_000);
+}
+
+export async function metrics(jobId: number, names: string[] | null, maxPoints: number): Promise<Series[]> {
+  const q = new URLSearchParams({ max_points: String(maxPoints) });
+  if (names) q.set("names", names.join(","));
+  const out = await get<{ series: Series[] }>(`/api/jobs/${jobId}/metrics?${q}`);
+  return out.series;
+}
+
+export interface StreamHandlers {
+  metric: (p: Point, id: number) => void;
+  state?: (state: string) => void;
+  end?: () => void;
+}
+
+/** Follow a job's metrics live (SSE over fetch), from row id `after`; reconnects with
+ * Last-Event-ID until the job ends or `signal` aborts. */
+export async function follow(jobId: number, after: number, h: StreamHandlers, signal: AbortSignal): Promise<void> {
+  let last = after;
+  while (!signal.aborted) {
+    try {
+      const r = await request(`/api/jobs/${jobId}/metrics/stream?after=${last}`, { signal });
+      const reader = r.body!.pipeThrough(new TextDecoderStream()).getReader();
+      const parser = new SseParser();
+      for (;;) {
+        const { value, done } = await reader.read();
+        if (done) break;
+        for (const ev of parser.feed(value)) {
+          if (ev.event === "metric") {
+            last = Number(ev.id);
+            h.metric(JSON.parse(ev.data) as Point, last);
+          } else if (ev.event === "state") h.state?.(JSON.parse(ev.data).state);
+          else if (ev.event === "end") {
+            h.end?.();
+            return;
+          }
+        }
+      }
+    } catch (e) {
+      if (signal.aborted || e instanceof Unauthorized) return;
+    }
+    await new Promise((res) => setTimeout(res, 2000));
+  }
+}

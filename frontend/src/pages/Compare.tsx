@@ -1,0 +1,171 @@
+// Compare runs: pick jobs (or an experiment), overlay a metric with a colour per run, and
+// tabulate where their configs differ and their final evaluations.
+import { useEffect, useState } from "preact/hooks";
+import type { EvalRecord, Experiment, Job, JobTable, MetricName } from "../api";
+import { get, metrics } from "../api";
+import type { Line } from "../components/Chart";
+import { Chart } from "../components/Chart";
+import type { Series, XAxis } from "../series";
+import { chartOrder, configDiff, ema, xValues } from "../series";
+import { PALETTE, go, num } from "../util";
+import { StateBadge } from "./Jobs";
+
+interface Run {
+  job: Job;
+  names: MetricName[];
+  evals: EvalRecord[];
+}
+
+const EVAL_KEYS = ["return", "length", "pose_error", "dtw_cost", "terminated"];
+
+function finalEval(r: Run): Record<string, number> {
+  const fromResult = r.job.result?.eval as Record<string, { mean: number }> | undefined;
+  if (fromResult && Object.keys(fromResult).length) {
+    return Object.fromEntries(Object.entries(fromResult).filter(([, v]) => v && typeof v === "object").map(([k, v]) => [k, v.mean]));
+  }
+  return r.evals.length ? r.evals[r.evals.length - 1].summary : {};
+}
+
+function show(v: unknown): string {
+  if (v === undefined) return "—";
+  return typeof v === "string" ? v : JSON.stringify(v);
+}
+
+export function ComparePage({ query }: { query: URLSearchParams }) {
+  const ids = (query.get("ids") ?? "").split(",").map(Number).filter((n) => n > 0);
+  const [runs, setRuns] = useState<Run[]>([]);
+  const [metric, setMetric] = useState(query.get("metric") ?? "");
+  const [axis, setAxis] = useState<XAxis>("iteration");
+  const [smooth, setSmooth] = useState(0);
+  const [log, setLog] = useState(false);
+  const [curves, setCurves] = useState<Record<number, { s?: Series; samples?: Series }>>({});
+  const [search, setSearch] = useState("");
+  const [found, setFound] = useState<JobTable | null>(null);
+  const [experiments, setExperiments] = useState<Experiment[]>([]);
+
+  const setIds = (next: number[]) => {
+    const q = new URLSearchParams(query);
+    q.set("ids", [...new Set(next)].join(","));
+    go(`/compare?${q}`);
+  };
+
+  useEffect(() => {
+    get<Experiment[]>("/api/experiments").then(setExperiments);
+  }, []);
+  useEffect(() => {
+    const t = setTimeout(() => {
+      const p = new URLSearchParams({ limit: "20" });
+      if (search) p.set("q", search);
+      get<JobTable>(`/api/dashboard/jobs?${p}`).then(setFound);
+    }, 200);
+    return () => clearTimeout(t);
+  }, [search]);
+  useEffect(() => {
+    Promise.all(
+      ids.map(async (id) => ({
+        job: await get<Job>(`/api/jobs/${id}`),
+        names: await get<MetricName[]>(`/api/jobs/${id}/metric-names`),
+        evals: await get<EvalRecord[]>(`/api/jobs/${id}/evals`),
+      })),
+    ).then(setRuns);
+  }, [ids.join(",")]);
+
+  const allNames = [...new Set(runs.flatMap((r) => r.names.map((n) => n.name)))].sort(chartOrder);
+  const shared = allNames.filter((n) => runs.every((r) => r.names.some((x) => x.name === n)));
+  const chosen = metric && allNames.includes(metric) ? metric : shared[0] ?? allNames[0] ?? "";
+  useEffect(() => {
+    if (!chosen) return;
+    Promise.all(
+      runs.map(async (r) => {
+        const want = r.names.some((n) => n.name === chosen) ? [chosen] : [];
+        if (r.names.some((n) => n.name === "samples") && chosen !== "samples") want.push("samples");
+        const got = want.length ? await metrics(r.job.id, want, 1000) : [];
+        return [r.job.id, { s: got.find((x) => x.name === chosen), samples: got.find((x) => x.name === "samples") ?? (chosen === "samples" ? got[0] : undefined) }] as const;
+      }),
+    ).then((entries) => setCurves(Object.fromEntries(entries)));
+  }, [chosen, runs]);
+
+  const lines: Line[] = runs.flatMap((r, i) => {
+    const c = curves[r.job.id];
+    if (!c?.s) return [];
+    return [{ label: `#${r.job.id}${r.job.name ? ` ${r.job.name}` : ""}`, color: PALETTE[i % PALETTE.length], x: xValues(c.s, axis, c.samples), y: ema(c.s.value, smooth) }];
+  });
+  const diff = configDiff(runs.map((r) => ({ kind: r.job.kind, ...r.job.config })));
+  const finals = runs.map(finalEval);
+  const evalKeys = EVAL_KEYS.filter((k) => finals.some((f) => Number.isFinite(f[k])));
+
+  return (
+    <section class="compare">
+      <div class="toolbar">
+        <h2>Compare runs</h2>
+        <span class="spacer" />
+        <select aria-label="experiment" onChange={async (e) => {
+          const id = (e.target as HTMLSelectElement).value;
+          if (!id) return;
+          const t = await get<JobTable>(`/api/dashboard/jobs?experiment_id=${id}&limit=20`);
+          setIds(t.items.map((j) => j.id));
+        }}>
+          <option value="">add an experiment's runs…</option>
+          {experiments.map((x) => <option value={x.id}>{x.name}</option>)}
+        </select>
+      </div>
+      <div class="card picker">
+        <div class="runs">
+          {runs.map((r, i) => (
+            <span class="run-chip" style={{ borderColor: PALETTE[i % PALETTE.length] }}>
+              <i style={{ background: PALETTE[i % PALETTE.length] }} />
+              <a href={`#/jobs/${r.job.id}`}>#{r.job.id}</a> {r.job.kind} {r.job.name ?? ""} <StateBadge state={r.job.state} />
+              <button type="button" class="x" aria-label={`remove ${r.job.id}`} onClick={() => setIds(ids.filter((x) => x !== r.job.id))}>×</button>
+            </span>
+          ))}
+          {!runs.length && <span class="muted">Pick two or more runs below.</span>}
+        </div>
+        <input type="search" class="search" placeholder="Find runs to add (id, name, kind, motion…)" value={search} onInput={(e) => setSearch((e.target as HTMLInputElement).value)} />
+        <div class="found">
+          {found?.items.filter((j) => !ids.includes(j.id)).slice(0, 12).map((j) => (
+            <button type="button" class="chip add-run" data-job={j.id} onClick={() => setIds([...ids, j.id])}>+ #{j.id} {j.kind} {j.name ?? j.motion ?? ""}</button>
+          ))}
+        </div>
+      </div>
+      {runs.length > 0 && (
+        <>
+          <div class="toolbar">
+            <label>metric{" "}
+              <select aria-label="metric" value={chosen} onChange={(e) => setMetric((e.target as HTMLSelectElement).value)}>
+                {allNames.map((n) => <option value={n}>{n}</option>)}
+              </select>
+            </label>
+            <label>x axis{" "}
+              <select aria-label="x axis" value={axis} onChange={(e) => setAxis((e.target as HTMLSelectElement).value as XAxis)}>
+                <option value="iteration">iteration</option><option value="samples">samples</option><option value="wall_time">wall clock</option>
+              </select>
+            </label>
+            <label>smoothing <input type="range" min={0} max={0.99} step={0.01} value={smooth} onInput={(e) => setSmooth(Number((e.target as HTMLInputElement).value))} /></label>
+            <label><input type="checkbox" checked={log} onChange={() => setLog(!log)} /> log scale</label>
+          </div>
+          <div class="charts one">{chosen && <Chart title={chosen} lines={lines} log={log} xKind={axis} height={320} />}</div>
+          <div class="two-col">
+            <div class="card">
+              <h3>Config differences</h3>
+              {diff.length === 0 ? <p class="muted">The configs are the same.</p> : (
+                <table class="table diff">
+                  <thead><tr><th>key</th>{runs.map((r, i) => <th style={{ color: PALETTE[i % PALETTE.length] }}>#{r.job.id}</th>)}</tr></thead>
+                  <tbody>{diff.map((d) => <tr><td class="mono">{d.key}</td>{d.values.map((v) => <td class="mono">{show(v)}</td>)}</tr>)}</tbody>
+                </table>
+              )}
+            </div>
+            <div class="card">
+              <h3>Final evaluations (mean)</h3>
+              {evalKeys.length === 0 ? <p class="muted">None of these runs has an evaluation record.</p> : (
+                <table class="table finals">
+                  <thead><tr><th>run</th>{evalKeys.map((k) => <th>{k}</th>)}</tr></thead>
+                  <tbody>{runs.map((r, i) => <tr><td style={{ color: PALETTE[i % PALETTE.length] }}>#{r.job.id}</td>{evalKeys.map((k) => <td>{num(finals[i][k])}</td>)}</tr>)}</tbody>
+                </table>
+              )}
+            </div>
+          </div>
+        </>
+      )}
+    </section>
+  );
+}
