@@ -26,13 +26,13 @@ function last(s: Series | undefined): number | null {
 }
 
 /** Live series of a job: the bucketed history, then every new row from the stream. */
-function useLiveSeries(job: Job | null) {
+function useLiveSeries(id: number) {
   const store = useRef(new Map<string, Series>());
   const [version, setVersion] = useState(0);
   const [loaded, setLoaded] = useState(false);
-  const id = job?.id;
   useEffect(() => {
-    if (!id) return;
+    store.current = new Map();
+    setLoaded(false);
     const abort = new AbortController();
     let pending = false;
     const bump = () => {
@@ -256,7 +256,7 @@ export function JobPage({ id, query }: { id: number; query: URLSearchParams }) {
   const [evals, setEvals] = useState<EvalRecord[]>([]);
   const [message, setMessage] = useState<string | null>(null);
   const tab = (query.get("tab") ?? "curves") as (typeof TABS)[number];
-  const { series, version, loaded } = useLiveSeries(job && job.id === id ? job : null);
+  const { series, version, loaded } = useLiveSeries(id);
 
   useEffect(() => {
     let live = true;
