@@ -10,7 +10,8 @@ from datetime import datetime
 from pathlib import Path
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Query
+from fastapi import APIRouter, HTTPException, Query
+from fastapi import Path as PathParam
 from pydantic import BaseModel, Field
 from sqlalchemy import String, cast, func, or_, select
 
@@ -64,6 +65,10 @@ def motion_of(config: dict[str, Any]) -> str | None:
     if not isinstance(value, str):
         return None
     return Path(value).stem.removeprefix("humanoid3d_") if "/" in value else value
+
+
+def _int(value: Any) -> int | None:
+    return value if isinstance(value, int) and not isinstance(value, bool) else None
 
 
 def _like(q: str) -> str:
@@ -126,6 +131,34 @@ def metric_cursor(job_id: RowId, s: DbSession) -> MetricCursor:
     )
 
 
+EVAL_NAME = r"^[A-Za-z0-9_.-]{1,200}$"
+MAX_RECORD_BYTES = 8 * 1024 * 1024
+
+
+@router.get(
+    "/jobs/{job_id}/evals/{name}",
+    responses={404: {"description": "no such record"}, 413: {"description": "too large"}},
+)
+def job_eval_record(
+    job_id: RowId,
+    name: Annotated[str, PathParam(pattern=EVAL_NAME)],
+    s: DbSession,
+    settings: AppSettings,
+) -> dict[str, Any]:
+    """One evaluation record as the run wrote it (a report draws its tables, histograms and
+    curves from it)."""
+    job_or_404(s, job_id)
+    path = settings.runs_dir / str(job_id) / "eval" / f"{name}.json"
+    if not path.is_file():
+        raise HTTPException(404, f"job {job_id} has no evaluation record {name!r}")
+    if path.stat().st_size > MAX_RECORD_BYTES:
+        raise HTTPException(413, f"record {name!r} is over {MAX_RECORD_BYTES} bytes")
+    try:
+        return json.loads(path.read_text())
+    except ValueError as e:
+        raise HTTPException(422, f"record {name!r} is not JSON: {e}") from None
+
+
 @router.get("/jobs/{job_id}/evals")
 def job_evals(job_id: RowId, s: DbSession, settings: AppSettings) -> list[EvalRecord]:
     """The run's evaluation records (eval/<name>.json: mean of return, length, DTW cost, pose
@@ -138,6 +171,8 @@ def job_evals(job_id: RowId, s: DbSession, settings: AppSettings) -> list[EvalRe
             record = json.loads(path.read_text())
         except (OSError, ValueError):
             continue  # being written (the runner replaces it atomically) or foreign
+        if not isinstance(record, dict):
+            continue
         summary = {
             k: float(v["mean"])
             for k, v in record.items()
@@ -146,8 +181,8 @@ def job_evals(job_id: RowId, s: DbSession, settings: AppSettings) -> list[EvalRe
         out.append(
             EvalRecord(
                 name=path.stem,
-                iteration=record.get("iteration"),
-                samples=record.get("samples"),
+                iteration=_int(record.get("iteration")),
+                samples=_int(record.get("samples")),
                 summary=summary,
             )
         )

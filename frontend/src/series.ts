@@ -142,7 +142,7 @@ export function groupOf(name: string): string {
   if (name.startsWith("episode_") && name !== "episode_return") return "imitation";
   if (RETURNS.has(name)) return "returns";
   if (name.startsWith("disc_")) return "disc";
-  if (/^(bc_|dataset|dynamics|milo|model_|replay_|ipm)/.test(name)) return "offline";
+  if (/^(bc_|dataset|dynamics|milo|model_|replay_|ipm_|train_loss|val_loss|bonus_|cost_mean|f_mean|eval_)/.test(name)) return "offline";
   if (OPTIM.has(name)) return "optim";
   if (THROUGHPUT.has(name)) return "throughput";
   return "other";

@@ -10,9 +10,10 @@ import type { Series, XAxis } from "../series";
 import { GROUPS, appendPoint, chartOrder, ema, emptySeries, groupOf, interpolate, stack, xValues } from "../series";
 import { PALETTE, ago, bytes, duration, go, motionOf, num } from "../util";
 import { ProgressBar, StateBadge, act } from "./Jobs";
+import { Report } from "./Report";
 
 export const MAX_POINTS = 1000;
-const TABS = ["curves", "clips", "events", "log", "config", "checkpoints"] as const;
+const TABS = ["curves", "clips", "report", "events", "log", "config", "checkpoints"] as const;
 // evaluation summaries drawn as markers on the training curve of the same quantity
 const EVAL_OF: Record<string, string> = {
   episode_length: "length",
@@ -69,14 +70,21 @@ function Headline({ job, series, evals }: { job: Job; series: Map<string, Series
     const vs = records.map((r) => r[k]).filter((v): v is number => Number.isFinite(v));
     return vs.length ? vs.reduce(pick) : null;
   };
-  const items: [string, string][] = [
-    ["samples", num(last(series.get("samples")))],
-    ["samples/s", num(last(series.get("samples_per_s")))],
-    ["best eval length", num(best("length", Math.max))],
-    ["best pose error", num(best("pose_error", Math.min))],
-    ["best DTW", num(best("dtw_cost", Math.min))],
-    ["run time", duration(job.run_s) || "–"],
-  ];
+  const samples = series.get("samples");
+  // a run that counts no samples (synthetic, offline stages) shows its steps instead
+  const steps = Math.max(-Infinity, ...[...series.values()].map((s) => s.step[s.step.length - 1] ?? -Infinity));
+  const lastWall = Math.max(0, ...[...series.values()].map((s) => s.wall_time[s.wall_time.length - 1] ?? 0));
+  const items: [string, string][] = samples
+    ? [["samples", num(last(samples))], ["samples/s", num(last(series.get("samples_per_s")))]]
+    : [["steps", Number.isFinite(steps) ? num(steps) : "–"], ["steps/s", Number.isFinite(steps) && lastWall > 0 ? num(steps / lastWall) : "–"]];
+  if (records.length || job.kind === "train" || job.kind === "evaluate") {
+    items.push(
+      ["best eval length", num(best("length", Math.max))],
+      ["best pose error", num(best("pose_error", Math.min))],
+      ["best DTW", num(best("dtw_cost", Math.min))],
+    );
+  }
+  items.push(["run time", duration(job.run_s) || "–"]);
   return (
     <div class="headline">
       <div class="stat"><span>state</span><StateBadge state={job.state} cancelling={job.cancel_requested} /></div>
@@ -304,6 +312,7 @@ export function JobPage({ id, query }: { id: number; query: URLSearchParams }) {
       </div>
       {tab === "curves" && <Curves series={series} evals={evals} loaded={loaded} />}
       {tab === "clips" && <Clips jobId={job.id} />}
+      {tab === "report" && <Report job={job} evals={evals} />}
       {tab === "events" && (
         <table class="table events">
           <thead><tr><th>When</th><th>Event</th><th>Attempt</th><th>Message</th></tr></thead>
