@@ -6,7 +6,6 @@ import ctypes.util
 import json
 import os
 import signal
-import subprocess
 import sys
 from pathlib import Path
 
@@ -82,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
 def _database(settings: Settings):
     from backend.db import Database
 
-    db = Database(settings.db_url)
+    db = Database.from_settings(settings)
     db.migrate()
     return db
 
@@ -138,6 +137,8 @@ def cmd_serve(args) -> int:
 
     from backend.app import create_app
     from backend.auth import count_tokens, create_token
+    from backend.ownership import SERVE_PID, mark_owner
+    from backend.serving import WorkerKeeper
 
     settings = Settings()
     if args.host:
@@ -150,18 +151,24 @@ def cmd_serve(args) -> int:
         print("no API token yet; created one (save it, it is shown only once):")
         print(f"    {token}")
         print(f"dashboard sign-in link: http://{settings.host}:{settings.port}/#token={token}")
-    worker = None
+    app = create_app(settings, db)
+    keeper = None
     if not args.no_worker:
-        worker = subprocess.Popen([sys.executable, "-m", "worker"], preexec_fn=_die_with_parent)
+        # the worker and all it starts carry this serve's identity: orphans are found by it
+        mark_owner(SERVE_PID, settings.home)
+        keeper = WorkerKeeper(settings, db, app.state.queue, preexec_fn=_die_with_parent)
+        keeper.start()
+        app.state.worker_keeper = keeper  # readiness includes the worker's
     print(f"MimicLab on http://{settings.host}:{settings.port}/ (home {settings.home})", flush=True)
     # uvicorn re-raises the SIGTERM it caught once it has shut down; with the default handler
     # that kills this process before `finally` could stop the worker.
     signal.signal(signal.SIGTERM, _exit_on_signal)
     try:
-        uvicorn.run(create_app(settings, db), host=settings.host, port=settings.port)
+        # open live streams get 5 s to end, not forever: a shutdown must not hang on them
+        uvicorn.run(app, host=settings.host, port=settings.port, timeout_graceful_shutdown=5)
     finally:
-        if worker is not None:
-            _stop(worker, settings.cancel_grace_s + 15)
+        if keeper is not None:
+            keeper.stop()
     return 0
 
 
@@ -173,17 +180,6 @@ def _die_with_parent() -> None:
     """In the worker before exec: SIGTERM it if `serve` dies without stopping it (SIGKILL)."""
     libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
     libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-
-
-def _stop(proc: subprocess.Popen, grace: float) -> None:
-    """Warm shutdown: the worker checkpoints and re-queues its running job, then exits."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(grace)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 # -- client ------------------------------------------------------------------------------

@@ -24,6 +24,7 @@ from backend.models import (
     Worker,
     utcnow,
 )
+from backend.ownership import is_worker_process
 
 
 class TransitionError(Exception):
@@ -250,3 +251,23 @@ def waiting_jobs(
     unsent = [i for i, at in rows if at is None]
     overdue = [(i, at) for i, at in rows if at is not None and at < cutoff]
     return unsent, overdue
+
+
+def reclaim_dead_local_workers(s: Session, hostname: str) -> list[int]:
+    """Workers of this host whose process is gone: offline, their running jobs re-queued."""
+    rows = s.execute(
+        select(Worker.id, Worker.pid).where(Worker.hostname == hostname, Worker.state != "offline")
+    ).all()
+    requeued = []
+    for worker_id, pid in rows:
+        if is_worker_process(pid):
+            continue
+        s.execute(update(Worker).where(Worker.id == worker_id).values(state="offline"))
+        running = s.scalars(
+            select(Job.id).where(Job.state == RUNNING, Job.worker_id == worker_id)
+        ).all()
+        for job_id in running:
+            reason = f"worker {worker_id} is gone (process {pid} ended)"
+            if requeue_running(s, job_id, worker_id, reason):
+                requeued.append(job_id)
+    return requeued

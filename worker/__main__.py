@@ -6,8 +6,12 @@ import sys
 
 
 def main(argv: list[str] | None = None) -> None:
+    from backend.ownership import WORKER_PID, mark_owner, reap_orphans
     from worker.tasks import app, settings
 
+    # what this worker starts carries its pid; what a dead worker of this home left is ended
+    mark_owner(WORKER_PID, settings.home)
+    reap_orphans(settings.home, settings.cancel_grace_s + 15)
     node = f"mimiclab-{os.getpid()}@{socket.gethostname()}"
     app.worker_main(
         [

@@ -117,9 +117,9 @@ class RunIngest:
                 continue  # a line cut short by a kill, then overwritten by the resume
             if isinstance(row, dict):
                 rows.extend(metric_rows(self.job_id, row))
-        self._offset += end
         if rows:
             insert_metrics(self.db, rows)
+        self._offset += end  # after the insert: a database error re-reads these lines
         return len(rows)
 
     # -- checkpoints ---------------------------------------------------------------------

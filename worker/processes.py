@@ -2,6 +2,7 @@
 
 import ctypes
 import os
+import resource
 import signal
 import sys
 from pathlib import Path
@@ -36,3 +37,17 @@ def is_run_of(pid: int, run_dir: Path) -> bool:
     except OSError:
         return False
     return b"run" in cmd and str(run_dir).encode() in cmd
+
+
+def run_preexec(memory_limit_mb: int):
+    """preexec_fn of a run: die with the worker, and cap the run's memory (RLIMIT_DATA: heap
+    and private anonymous mappings; address-space reservations such as CUDA's do not count),
+    so one job's allocation fails inside it instead of taking the machine down."""
+
+    def preexec() -> None:
+        die_with_parent()
+        if memory_limit_mb > 0:
+            limit = memory_limit_mb << 20
+            resource.setrlimit(resource.RLIMIT_DATA, (limit, limit))
+
+    return preexec

@@ -2,6 +2,8 @@
 
 Reconciler.run, on worker start and every `reconcile_interval_s`, by every worker (the
 transitions are conditional UPDATEs, so workers racing here are harmless):
+- a worker of this host whose process is gone (killed, or its `serve` restarted) is marked
+  offline and its running jobs are re-queued at once, without waiting for the stale heartbeat;
 - a running job whose heartbeat is stale is re-queued from its last checkpoint, or failed
   with the reason once it has used `max_attempts`;
 - a queued job whose message was never sent (broker down at submit) is published;
@@ -41,7 +43,8 @@ class Reconciler:
         """One round; returns the ids of the jobs published."""
         settings, db, queue = self.settings, self.db, self.queue
         with db.session() as s:
-            requeued = lifecycle.reconcile_lost_runs(s, settings.heartbeat_stale_s)
+            requeued = lifecycle.reclaim_dead_local_workers(s, socket.gethostname())
+            requeued += lifecycle.reconcile_lost_runs(s, settings.heartbeat_stale_s)
             cutoff = utcnow() - timedelta(seconds=settings.heartbeat_stale_s)
             s.execute(
                 update(Worker)

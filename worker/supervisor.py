@@ -4,7 +4,11 @@ The loop heartbeats the job row, ingests what the run writes, and obeys the data
 cancel flag or a stopping worker gets SIGTERM (the run checkpoints and exits 3) and, after
 the grace period, SIGKILL of the whole group. A job taken from us by reconciliation is
 killed at once. The child dies with this process (PR_SET_PDEATHSIG), so a worker killed
-with -9 leaves no run behind writing into a directory that a new attempt resumes from.
+with -9 leaves no run behind writing into a directory that a new attempt resumes from; its
+memory is capped (run_memory_limit_mb). A stopping worker claims nothing (the job stays
+queued for the next worker), and a run interrupted by a stopping worker is re-queued however
+it ended. The database may go away for a while (a restart): the run goes on, and the
+supervisor catches up when it is back.
 """
 
 import logging
@@ -16,21 +20,37 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sqlalchemy import select
+from sqlalchemy.exc import DBAPIError
 
 from backend import lifecycle, references
 from backend.db import Database
 from backend.metricstore import forget_metrics_after
-from backend.models import CANCELLED, FAILED, SUCCEEDED, Checkpoint, Job
+from backend.models import CANCELLED, FAILED, SUCCEEDED, Checkpoint, Job, Worker
 from backend.queue import JobQueue
 from backend.settings import Settings
 from mimic.jobs import RunDir
 from mimic.jobs.runner import EXIT_BAD_CONFIG, EXIT_OK, EXIT_STOPPED
 from worker.evalclips import ClipCadence, EvalClips
 from worker.ingest import RunIngest, checkpoint_step, log_tail, read_progress, read_result
-from worker.processes import die_with_parent, is_run_of, kill_group, mimic_command
+from worker.processes import is_run_of, kill_group, mimic_command, run_preexec
 from worker.retention import Retention
 
 log = logging.getLogger("mimiclab.worker")
+DB_OUTAGE_S = 600.0  # how long the end of a run waits for a database that went away
+
+
+def retry_db(what: str, fn, *args, deadline_s: float = DB_OUTAGE_S):
+    """fn(*args), retried while the database is unreachable (DBAPIError), up to deadline_s."""
+    deadline, pause = time.monotonic() + deadline_s, 0.2
+    while True:
+        try:
+            return fn(*args)
+        except DBAPIError as e:
+            if time.monotonic() > deadline:
+                raise
+            log.warning("%s: database unavailable (%s); retrying", what, type(e.orig).__name__)
+            time.sleep(pause)
+            pause = min(pause * 2, 5.0)
 
 
 @dataclass
@@ -48,20 +68,31 @@ class Supervisor:
         self.interrupted = False  # set by the SIGTERM handler of the task (broker lost)
 
     def run(self, job_id: int) -> str | None:
-        """The job's end state, or None when the message was a duplicate."""
+        """The job's end state, or None when the message was a duplicate (or this worker
+        is stopping: the job stays queued, marked unsent, for the next worker to take)."""
         with self.db.session() as s:
+            if self.interrupted or self._stopping(s):
+                lifecycle.mark_unsent(s, [job_id])
+                log.info("job %s: not taken, this worker is stopping", job_id)
+                return None
             job = lifecycle.claim(s, job_id, self.worker_id)
             if job is None:
                 return None
             prev_pid, kind, config = job.pid, job.kind, dict(job.config)
+            attempt = job.attempts
         run_dir = self.settings.runs_dir / str(job_id)
         if prev_pid and is_run_of(prev_pid, run_dir):
             kill_group(prev_pid, signal.SIGKILL)  # an earlier attempt on this host lingers
         resume_step = self._prepare(job_id, run_dir, kind, config)
         if resume_step is not None:
             with self.db.session() as s:
-                lifecycle.add_event(s, job_id, "resumed", f"from checkpoint step {resume_step}")
+                lifecycle.add_event(
+                    s, job_id, "resumed", f"from checkpoint step {resume_step}", attempt
+                )
         return self._supervise(job_id, run_dir, kind)
+
+    def _stopping(self, s) -> bool:
+        return s.scalar(select(Worker.state).where(Worker.id == self.worker_id)) == "stopping"
 
     def _prepare(self, job_id: int, path: Path, kind: str, config: dict) -> int | None:
         """Write the job file and the artifacts it names, restore the newest checkpoint from
@@ -123,23 +154,27 @@ class Supervisor:
                 stdout=log_file,
                 stderr=subprocess.STDOUT,
                 start_new_session=True,  # its own process group: signals reach all of it
-                preexec_fn=die_with_parent,
+                preexec_fn=run_preexec(self.settings.run_memory_limit_mb),
                 env=env,
+                # without server paths, a bare relative name must not find the worker's files
+                cwd=None if self.settings.server_paths_allowed else run_dir,
             )
         stop = Stop()
         try:
             while True:
                 rc = proc.poll()
-                with self.db.session() as s:
-                    pulse = lifecycle.heartbeat(
-                        s, job_id, self.worker_id, read_progress(run_dir), proc.pid
-                    )
+                try:
+                    pulse = self._pulse(job_id, run_dir, proc.pid)
+                    ingest.poll()
+                except DBAPIError as e:  # the run goes on; catch up once the database is back
+                    log.warning("job %s: database unavailable (%s)", job_id, type(e.orig).__name__)
+                    time.sleep(self.settings.poll_interval_s)
+                    continue
                 if not pulse.owned:
                     log.warning("job %s was taken from this worker; killing its run", job_id)
                     kill_group(proc.pid, signal.SIGKILL)
                     proc.wait()
                     return None
-                ingest.poll()
                 if rc is None:
                     self._obey(proc, pulse, stop)
                     if clips is not None and stop.reason is None:
@@ -157,8 +192,12 @@ class Supervisor:
             proc.wait()
             if clips is not None:
                 clips.kill()
-        ingest.poll(final=True)
-        return self._conclude(job_id, run_dir, rc, stop)
+        retry_db(f"job {job_id}: final ingest", ingest.poll, True)
+        return retry_db(f"job {job_id}: conclusion", self._conclude, job_id, run_dir, rc, stop)
+
+    def _pulse(self, job_id: int, run_dir: Path, pid: int) -> lifecycle.Pulse:
+        with self.db.session() as s:
+            return lifecycle.heartbeat(s, job_id, self.worker_id, read_progress(run_dir), pid)
 
     def _obey(self, proc: subprocess.Popen, pulse: lifecycle.Pulse, stop: Stop) -> None:
         if stop.reason is None:
@@ -183,7 +222,11 @@ class Supervisor:
         elif stop.reason == "cancel":
             how = "killed after the grace period" if stop.killed else f"stopped{at}"
             state, error, msg = CANCELLED, None, how
-        elif stop.reason == "interrupted" and (rc == EXIT_STOPPED or stop.killed):
+        elif (
+            stop.reason == "interrupted" and (rc in (EXIT_STOPPED, -signal.SIGTERM) or stop.killed)
+        ) or (stop.reason is None and rc == EXIT_STOPPED):
+            # -SIGTERM: stopped before its own handler was in place; EXIT_STOPPED without a
+            # reason: stopped from outside (the reaper of a restarted `serve`), not a failure
             with self.db.session() as s:
                 lifecycle.requeue_running(
                     s, job_id, self.worker_id, f"interrupted (worker stopping or broker lost){at}"

@@ -14,7 +14,9 @@ async def health() -> dict[str, str]:
     return {"status": "ok"}
 
 
-@router.get("/ready", responses={503: {"description": "database or broker unreachable"}})
+@router.get(
+    "/ready", responses={503: {"description": "database, broker or `serve`'s worker unavailable"}}
+)
 async def ready(request: Request) -> JSONResponse:
     checks: dict[str, str] = {}
 
@@ -22,11 +24,22 @@ async def ready(request: Request) -> JSONResponse:
         with request.app.state.db.engine.connect() as conn:
             conn.execute(text("SELECT 1"))
 
-    for name, probe in (("database", database), ("broker", request.app.state.queue.ping)):
+    probes = [("database", database), ("broker", request.app.state.queue.ping)]
+    keeper = getattr(request.app.state, "worker_keeper", None)  # `serve` runs a worker
+
+    def worker() -> None:
+        status = keeper.status()
+        if status != "ok":
+            raise RuntimeError(status)
+
+    if keeper is not None:
+        probes.append(("worker", worker))
+    for name, probe in probes:
         try:
             await run_in_threadpool(probe)
             checks[name] = "ok"
         except Exception as e:
-            checks[name] = f"unreachable: {type(e).__name__}: {e}"[:300]
+            reason = str(e) if name == "worker" else f"unreachable: {type(e).__name__}: {e}"
+            checks[name] = reason[:300]
     ok = all(v == "ok" for v in checks.values())
     return JSONResponse({"status": "ok" if ok else "unavailable", **checks}, 200 if ok else 503)

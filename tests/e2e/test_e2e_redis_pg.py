@@ -53,7 +53,7 @@ def test_worker_killed_mid_job_resumes_from_checkpoint(redis_pg_stack, tmp_path)
     assert job["state"] == "succeeded", job
     assert job["attempts"] == 2
     types = [e["type"] for e in job["events"]]
-    assert types[:2] == ["submitted", "started"] and "queued" in types and "resumed" in types
+    assert types[:2] == ["submitted", "started"] and "requeued" in types and "resumed" in types
     resumed = next(e for e in job["events"] if e["type"] == "resumed")
     assert 0 < int(resumed["message"].split()[-1]) < SYNTHETIC["steps"]
     for name in ("loss", "grad_norm"):
