@@ -6,6 +6,7 @@ response) and reports each job's motion instead, so it stays fast with many thou
 """
 
 import json
+import re
 from datetime import datetime
 from pathlib import Path
 from typing import Annotated, Any
@@ -80,7 +81,7 @@ def _like(q: str) -> str:
 def job_table(
     s: DbSession,
     q: Annotated[
-        str | None, Query(max_length=200, description="id, name, kind or config text")
+        str | None, Query(max_length=200, description="#id, or text in the name, kind or config")
     ] = None,
     state: Annotated[JobState | None, Query()] = None,
     kind: Annotated[str | None, Query(max_length=64)] = None,
@@ -93,14 +94,17 @@ def job_table(
         cond.append(Job.kind == kind)
     if experiment_id is not None:
         cond.append(Job.experiment_id == experiment_id)
-    if q and q.strip():
-        pattern = _like(q.strip())
+    q = (q or "").strip()
+    if re.fullmatch(r"#\d{1,9}", q):  # "#42": that job
+        cond.append(Job.id == int(q[1:]))
+    elif q:
+        pattern = _like(q)
         text = or_(
             func.lower(Job.name).like(pattern, escape="\\"),
             func.lower(Job.kind).like(pattern, escape="\\"),
             func.lower(cast(Job.config, String)).like(pattern, escape="\\"),
         )
-        cond.append(or_(Job.id == int(q), text) if q.strip().isdigit() else text)
+        cond.append(or_(Job.id == int(q), text) if q.isdigit() and len(q) < 10 else text)
     # counts per state of the other filters, so the state chips say what each would show
     counts = dict(s.execute(select(Job.state, func.count()).where(*cond).group_by(Job.state)).all())
     if state is not None:
