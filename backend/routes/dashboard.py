@@ -19,7 +19,7 @@ from sqlalchemy import String, cast, func, or_, select
 from backend.deps import AppSettings, DbSession, job_or_404
 from backend.models import Job, Metric
 from backend.routes.jobs import job_out
-from backend.schemas import INT32_MAX, JobState, Progress, RowId
+from backend.schemas import INT32_MAX, JobState, Progress, RowId, Text
 
 router = APIRouter(tags=["dashboard"])
 
@@ -81,10 +81,10 @@ def _like(q: str) -> str:
 def job_table(
     s: DbSession,
     q: Annotated[
-        str | None, Query(max_length=200, description="#id, or text in the name, kind or config")
+        Text | None, Query(max_length=200, description="#id, or text in the name, kind or config")
     ] = None,
     state: Annotated[JobState | None, Query()] = None,
-    kind: Annotated[str | None, Query(max_length=64)] = None,
+    kind: Annotated[Text | None, Query(max_length=64)] = None,
     experiment_id: Annotated[int | None, Query(ge=1, le=INT32_MAX)] = None,
     limit: Annotated[int, Query(ge=1, le=500)] = 100,
     offset: Annotated[int, Query(ge=0, le=INT32_MAX)] = 0,
