@@ -44,8 +44,10 @@ def create_job(
     name: str | None = None,
     experiment_id: int | None = None,
     source_job_id: int | None = None,
+    idempotency_key: str | None = None,
 ) -> Job:
     job = Job(
+        idempotency_key=idempotency_key,
         kind=kind,
         config=config,
         name=name,

@@ -130,6 +130,8 @@ class Job(Base):
     error: Mapped[str | None] = mapped_column(Text)
     result: Mapped[dict[str, Any] | None] = mapped_column(JSON)
     source_job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id", ondelete="SET NULL"))
+    # the submitting client's Idempotency-Key: a repeated submit returns this job
+    idempotency_key: Mapped[str | None] = mapped_column(String(200), unique=True, index=True)
 
 
 class JobEvent(Base):

@@ -4,9 +4,10 @@ import copy
 import json
 from typing import Annotated, Any
 
-from fastapi import APIRouter, HTTPException, Query, Response
+from fastapi import APIRouter, Header, HTTPException, Query, Response
 from pydantic import ValidationError
 from sqlalchemy import func, select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from backend import lifecycle, references
@@ -104,18 +105,59 @@ def list_kinds() -> list[KindOut]:
     ]
 
 
-@router.post("/jobs", status_code=201, responses={422: {"description": "invalid kind or config"}})
-def submit_job(body: JobSubmit, s: DbSession, settings: AppSettings, queue: Queue) -> JobOut:
+IdempotencyKey = Annotated[
+    str | None,
+    Header(
+        min_length=1,
+        max_length=200,
+        pattern=r"^[\x21-\x7e]+$",
+        description="a client's key for this submit: a repeat returns the first job (200)",
+    ),
+]
+
+
+def job_with_key(s: Session, key: str) -> Job | None:
+    return s.scalar(select(Job).where(Job.idempotency_key == key))
+
+
+@router.post(
+    "/jobs",
+    status_code=201,
+    responses={
+        200: {"description": "a repeat of an Idempotency-Key: the job it first made"},
+        422: {"description": "invalid kind or config"},
+    },
+)
+def submit_job(
+    body: JobSubmit,
+    s: DbSession,
+    settings: AppSettings,
+    queue: Queue,
+    response: Response,
+    idempotency_key: IdempotencyKey = None,
+) -> JobOut:
+    if idempotency_key is not None and (first := job_with_key(s, idempotency_key)):
+        response.status_code = 200
+        return JobOut(**job_out(first))
     config = validated_config(s, settings, body.kind, body.config)
     check_experiment(s, body.experiment_id)
-    job = lifecycle.create_job(
-        s,
-        body.kind,
-        config,
-        max_attempts=body.max_attempts or settings.max_attempts,
-        name=body.name,
-        experiment_id=body.experiment_id,
-    )
+    try:
+        job = lifecycle.create_job(
+            s,
+            body.kind,
+            config,
+            max_attempts=body.max_attempts or settings.max_attempts,
+            name=body.name,
+            experiment_id=body.experiment_id,
+            idempotency_key=idempotency_key,
+        )
+    except IntegrityError:  # the same key, submitted at the same moment: that one stands
+        s.rollback()
+        first = job_with_key(s, idempotency_key) if idempotency_key is not None else None
+        if first is None:
+            raise
+        response.status_code = 200
+        return JobOut(**job_out(first))
     enqueue(s, queue, job.id)
     return JobOut(**job_out(job))
 

@@ -92,3 +92,17 @@ def test_same_name_races_are_one_201_and_409s(live, service):
     assert Counter(r.status_code for r in responses[:12]) == {201: 1, 409: 11}
     assert Counter(r.status_code for r in responses[12:]) == {201: 1, 409: 7}
     assert all("exists already" in r.json()["detail"] for r in responses if r.status_code == 409)
+
+
+def test_same_idempotency_key_at_once_stores_one_job(live, service):
+    body = {"kind": "synthetic", "config": {}}
+    submits = [
+        ("POST", "/api/jobs", {"json": body, "headers": {"Idempotency-Key": "k-123"}})
+        for _ in range(12)
+    ]
+    responses = asyncio.run(gather_requests(live, submits))
+    assert {r.status_code for r in responses} <= {200, 201}
+    assert [r.status_code for r in responses].count(201) == 1
+    assert len({r.json()["id"] for r in responses}) == 1
+    with service.db.session() as s:
+        assert s.scalars(select(Job.id)).all() == [responses[0].json()["id"]]
