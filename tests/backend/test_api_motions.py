@@ -62,4 +62,3 @@ def test_oversize_upload_is_413_and_stores_nothing(service):
     r = service.post("/api/motions", files={"file": ("big.txt", far_over)})
     assert r.status_code == 413
     assert uploads(service) == 0
-
