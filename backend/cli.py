@@ -29,6 +29,12 @@ def main(argv: list[str] | None = None) -> int:
         func=cmd_migrate
     )
 
+    prune = sub.add_parser(
+        "prune", help="apply the checkpoint retention settings to every job's stored checkpoints"
+    )
+    prune.add_argument("--dry-run", action="store_true", help="say what would go, delete nothing")
+    prune.set_defaults(func=cmd_prune)
+
     token = sub.add_parser("token", help="API tokens").add_subparsers(dest="action", required=True)
     create = token.add_parser("create", help="print a new token (its last line)")
     create.add_argument("--name", required=True)
@@ -90,6 +96,20 @@ def cmd_migrate(args) -> int:
     settings = Settings()
     _database(settings)
     print(f"database at head: {settings.db_url.split('@')[-1]}")
+    return 0
+
+
+def cmd_prune(args) -> int:
+    from backend.retention import Retention, prune_all
+
+    settings = Settings()
+    db = _database(settings)
+    with db.session() as s:
+        deleted, freed = prune_all(s, Retention.from_settings(settings))
+        if args.dry_run:
+            s.rollback()
+    verb = "would delete" if args.dry_run else "deleted"
+    print(f"{verb} {deleted} checkpoints ({freed / 2**20:.1f} MiB)")
     return 0
 
 

@@ -194,7 +194,7 @@ class Clip(Base):
 
 
 class Checkpoint(Base):
-    """A job's checkpoints as they arrive; the retention policy (worker.retention) deletes
+    """A job's checkpoints as they arrive; the retention policy (backend.retention) deletes
     the ones it need not keep, so `seq` (1, 2, ... in order of arrival) keeps counting."""
 
     __tablename__ = "checkpoints"

@@ -45,7 +45,7 @@ class Settings(BaseSettings):
     )
     eval_clip_every: int = Field(1, ge=1, description="new checkpoints between two clips")
     eval_clip_max: int = Field(10, ge=1, description="clips per job, the final one's included")
-    # checkpoint retention in the database (worker.retention), applied as checkpoints arrive
+    # checkpoint retention in the database (backend.retention), applied as checkpoints arrive
     checkpoint_keep_last: int = Field(3, ge=1, description="keep a job's newest N checkpoints")
     checkpoint_keep_every: int = Field(
         10, ge=0, description="and every Kth checkpoint a job wrote (0: none)"

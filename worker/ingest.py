@@ -19,8 +19,8 @@ from sqlalchemy import func, select, update
 from backend.db import Database
 from backend.metricstore import insert_metrics
 from backend.models import Checkpoint, Clip, Job
+from backend.retention import Retention, eval_value, prune
 from worker.mp4 import is_complete_mp4
-from worker.retention import Retention, eval_value, prune
 
 CHECKPOINT_NAME = re.compile(r"^ckpt_(\d+)\.pt$")
 

@@ -27,13 +27,13 @@ from backend.db import Database
 from backend.metricstore import forget_metrics_after
 from backend.models import CANCELLED, FAILED, SUCCEEDED, Checkpoint, Job, Worker
 from backend.queue import JobQueue
+from backend.retention import Retention
 from backend.settings import Settings
 from mimic.jobs import RunDir
 from mimic.jobs.runner import EXIT_BAD_CONFIG, EXIT_OK, EXIT_STOPPED
 from worker.evalclips import ClipCadence, EvalClips
 from worker.ingest import RunIngest, checkpoint_step, log_tail, read_progress, read_result
 from worker.processes import is_run_of, kill_group, mimic_command, run_preexec
-from worker.retention import Retention
 
 log = logging.getLogger("mimiclab.worker")
 DB_OUTAGE_S = 600.0  # how long the end of a run waits for a database that went away

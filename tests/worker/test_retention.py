@@ -8,9 +8,9 @@ from sqlalchemy import select
 
 from backend import lifecycle
 from backend.models import Checkpoint, Job
+from backend.retention import Retention, Row, eval_value
 from mimic.jobs import RunDir
 from worker.ingest import RunIngest, read_progress
-from worker.retention import Retention, Row, eval_value
 
 
 def rows(n: int, scores: dict[int, float]) -> list[Row]:

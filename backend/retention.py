@@ -1,4 +1,5 @@
-"""Which checkpoints of a job the database keeps, applied each time new ones arrive.
+"""Which checkpoints of a job the database keeps, applied by the worker's ingest each time new
+ones arrive, and to every job by `mimiclab prune` (databases from before retention).
 
 Kept: the newest `keep_last` (by step), every `keep_every`-th to arrive (seq 10, 20, ...:
 snapshots spread over the run), the best by the run's own evaluation at that step (when the run
@@ -13,7 +14,7 @@ import re
 from dataclasses import dataclass
 from typing import Literal
 
-from sqlalchemy import delete, select
+from sqlalchemy import delete, func, select
 from sqlalchemy.orm import Session
 
 from backend.models import QUEUED, RUNNING, Checkpoint, Job
@@ -82,6 +83,16 @@ def prune(s: Session, job_id: int, retention: Retention) -> list[str]:
     names = list(s.scalars(select(Checkpoint.filename).where(Checkpoint.id.in_(doomed))))
     s.execute(delete(Checkpoint).where(Checkpoint.id.in_(doomed)))
     return names
+
+
+def prune_all(s: Session, retention: Retention) -> tuple[int, int]:
+    """Apply the policy to every job: (checkpoints deleted, bytes freed)."""
+    jobs = list(s.scalars(select(Checkpoint.job_id).distinct()))
+    before = s.execute(select(func.count(Checkpoint.id), func.sum(Checkpoint.size))).one()
+    for job_id in jobs:
+        prune(s, job_id, retention)
+    after = s.execute(select(func.count(Checkpoint.id), func.sum(Checkpoint.size))).one()
+    return before[0] - after[0], int((before[1] or 0) - (after[1] or 0))
 
 
 def eval_value(record: dict, key: str) -> float | None:

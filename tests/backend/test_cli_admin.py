@@ -1,9 +1,15 @@
-"""`mimiclab token create|list|revoke` against the service's own database; a revoked token is
-refused by the very next request."""
+"""`mimiclab token create|list|revoke` and `mimiclab prune` against the service's own
+database: a revoked token is refused by the very next request; prune applies the checkpoint
+retention settings to checkpoints stored before retention existed."""
+
+import hashlib
 
 import pytest
+from sqlalchemy import select
 
+from backend import lifecycle
 from backend.cli import main
+from backend.models import Checkpoint
 
 
 @pytest.fixture
@@ -64,3 +70,35 @@ def test_revoke_says_what_is_wrong_and_changes_nothing(cli_env, capsys):
     rc, _, err = run(capsys, "token", "revoke", svc.token)
     assert rc == 2 and "already revoked" in err
     assert svc.get("/api/jobs").status_code == 401
+
+
+def test_prune_applies_the_retention_settings_to_stored_checkpoints(cli_env, capsys, monkeypatch):
+    svc = cli_env
+    monkeypatch.setenv("MIMICLAB_CHECKPOINT_KEEP_LAST", "2")
+    monkeypatch.setenv("MIMICLAB_CHECKPOINT_KEEP_EVERY", "3")
+    with svc.db.session() as s:
+        job_id = lifecycle.create_job(s, "train", {}, max_attempts=1).id
+        for seq in range(1, 7):
+            data = bytes(1 << 19)  # 0.5 MiB each
+            digest = hashlib.sha256(data).hexdigest()
+            name = f"ckpt_{seq:08d}.pt"
+            s.add(Checkpoint(job_id=job_id, step=seq, seq=seq, filename=name, size=len(data),
+                             sha256=digest, data=data))  # fmt: skip
+        s.flush()
+        first = s.scalar(select(Checkpoint.id).where(Checkpoint.seq == 1))
+        # a queued job that names the first one keeps it
+        config = {"source": f"/x/artifacts/checkpoints/{first}.pt"}
+        lifecycle.create_job(s, "evaluate", config, max_attempts=1)
+
+    def seqs() -> list[int]:
+        with svc.db.session() as s:
+            return list(s.scalars(select(Checkpoint.seq).order_by(Checkpoint.seq)))
+
+    rc, out, _ = run(capsys, "prune", "--dry-run")
+    assert rc == 0 and out.strip() == "would delete 2 checkpoints (1.0 MiB)"
+    assert seqs() == [1, 2, 3, 4, 5, 6]
+    rc, out, _ = run(capsys, "prune")
+    assert rc == 0 and out.strip() == "deleted 2 checkpoints (1.0 MiB)"
+    assert seqs() == [1, 3, 5, 6]  # pinned, every third, the newest two
+    rc, out, _ = run(capsys, "prune")
+    assert out.strip() == "deleted 0 checkpoints (0.0 MiB)"
