@@ -169,6 +169,34 @@ def test_a_bad_value_gets_the_apis_error_beside_its_field(page, served):
     assert served.http.get("/api/jobs").json()["total"] == before  # nothing queued
 
 
+def test_clone_with_changes_and_a_pasted_yaml_job(page, served):
+    source = served.submit("synthetic", {**SYNTHETIC, "steps": 30}, name="original")
+    served.wait(source, {"succeeded"})
+    page.goto(f"{served.url}/#/jobs/{source}")
+    page.click("text=Clone with changes")
+    steps = page.locator("[data-field=steps] input")
+    expect(steps).to_have_value("30")  # prefilled from the job
+    expect(page.locator("#kind")).to_be_disabled()
+    steps.fill("12")
+    page.click("button[type=submit]")
+    page.wait_for_url(re.compile(rf"#/jobs/(?!{source}$)\d+$"))
+    clone = served.job(int(page.url.rsplit("/", 1)[1]))
+    assert clone["source_job_id"] == source and clone["config"]["steps"] == 12
+    assert clone["config"]["work"] == SYNTHETIC["work"]  # the rest kept
+
+    page.goto(f"{served.url}/#/submit")
+    page.click(".tabs button:has-text('YAML')")
+    yaml_box = page.locator("textarea[name=yaml]")
+    yaml_box.fill("kind: synthetic\nname: pasted\nconfig: {steps: -3}\n")
+    page.click("button[type=submit]")
+    expect(page.get_by_role("alert")).to_contain_text("steps: Input should be greater than")
+    yaml_box.fill("kind: synthetic\nname: pasted\nconfig: {steps: 3, work: 1}\n")
+    page.click("button[type=submit]")
+    page.wait_for_url(re.compile(r"#/jobs/\d+$"))
+    pasted = served.job(int(page.url.rsplit("/", 1)[1]))
+    assert pasted["name"] == "pasted" and pasted["config"]["steps"] == 3
+
+
 def test_a_training_curve_gains_points_without_a_reload(page, served):
     job_id = served.submit("synthetic", WATCHED, name="watched")
     page.goto(f"{served.url}/#/jobs/{job_id}")

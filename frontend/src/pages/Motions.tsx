@@ -46,7 +46,7 @@ export function MotionsPage() {
                   <td><a href={`#/motions/${encodeURIComponent(m.name)}`}>{m.name}</a></td>
                   <td><span class={`badge ${m.source === "shipped" ? "s-queued" : "s-running"}`}>{m.source}</span></td>
                   <td>{m.num_frames}</td><td>{num(m.duration)} s</td><td>{m.loop}</td>
-                  <td><a href={`#/submit?kind=render`} onClick={(e) => e.stopPropagation()}>render…</a></td>
+                  <td><a href={`#/submit?kind=render&motion=${encodeURIComponent(m.source === "uploaded" ? `upload:${m.name}` : m.name)}`} onClick={(e) => e.stopPropagation()}>render…</a></td>
                 </tr>
               ))}
             </tbody>

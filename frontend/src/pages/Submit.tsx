@@ -57,7 +57,10 @@ export function SubmitPage({ query }: { query: URLSearchParams }) {
   const fields = useMemo(() => (spec ? buildFields(spec.config_schema) : []), [spec]);
   useEffect(() => {
     if (!spec) return;
-    setValues(toValues(fields, source && source.kind === spec.name ? source.config : {}));
+    const start = toValues(fields, source && source.kind === spec.name ? source.config : {});
+    const motion = query.get("motion"); // from the motion library's "render…" link
+    if (motion && !source && "motion" in start) start.motion = motion;
+    setValues(start);
     setErrors({});
     setOther([]);
   }, [fields, source]);
