@@ -41,10 +41,10 @@ class Settings(BaseSettings):
     eval_clip_timeout_s: float = Field(600.0, gt=0)
     # clip cadence and budget (worker.evalclips): each clip is a fresh process that renders
     eval_clip_min_interval_s: float = Field(
-        120.0, ge=0, description="seconds between the starts of two clips of a job"
+        600.0, ge=0, description="seconds between the starts of two clips of a job"
     )
     eval_clip_every: int = Field(1, ge=1, description="new checkpoints between two clips")
-    eval_clip_max: int = Field(10, ge=1, description="clips per job, the final one's included")
+    eval_clip_max: int = Field(12, ge=1, description="clips per job, the final one's included")
     # checkpoint retention in the database (backend.retention), applied as checkpoints arrive
     checkpoint_keep_last: int = Field(3, ge=1, description="keep a job's newest N checkpoints")
     checkpoint_keep_every: int = Field(
