@@ -2,6 +2,7 @@ import { describe, expect, it } from "vitest";
 import { appendPoint, configDiff, ema, emptySeries, groupOf, halve, interpolate, stack, xValues } from "../src/series";
 import type { Series } from "../src/series";
 import { SseParser } from "../src/sse";
+import { logTickLabel, tickLabel } from "../src/ticks";
 
 function series(steps: number[], values: number[]): Series {
   const s = emptySeries("m");
@@ -115,5 +116,24 @@ describe("server-sent events", () => {
       { id: undefined, event: "end", data: "{}" },
     ]);
     expect(p.lastId).toBe("7");
+  });
+});
+
+
+describe("tick labels", () => {
+  it("carry the decimals the spacing needs", () => {
+    expect(tickLabel(-44.1512, 0.0002)).toBe("-44.1512");
+    expect(tickLabel(0.25, 0.05)).toBe("0.25");
+    expect(tickLabel(585, 5)).toBe("585");
+    expect(tickLabel(3000, 500)).toBe("3000");
+    expect(tickLabel(750000, 250000)).toBe("750k");
+    expect(tickLabel(1500000, 500000)).toBe("1.5M");
+    expect(tickLabel(null, 1)).toBe("");
+  });
+
+  it("read powers on a log axis", () => {
+    expect(logTickLabel(0.01)).toBe("0.01");
+    expect(logTickLabel(0.0001)).toBe("1e-4");
+    expect(logTickLabel(100000)).toBe("100k");
   });
 });

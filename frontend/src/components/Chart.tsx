@@ -3,6 +3,7 @@
 import { useEffect, useRef } from "preact/hooks";
 import uPlot from "uplot";
 import "uplot/dist/uPlot.min.css";
+import { logTickLabel, tickLabel } from "../ticks";
 
 export interface Line {
   label: string;
@@ -28,15 +29,6 @@ interface Props {
 function clockLabel(s: number): string {
   const h = Math.floor(s / 3600), m = Math.floor((s % 3600) / 60), sec = Math.floor(s % 60);
   return h ? `${h}:${String(m).padStart(2, "0")}:${String(sec).padStart(2, "0")}` : `${m}:${String(sec).padStart(2, "0")}`;
-}
-
-function compact(v: number): string {
-  const a = Math.abs(v);
-  if (a >= 1e9) return `${+(v / 1e9).toFixed(2)}G`;
-  if (a >= 1e6) return `${+(v / 1e6).toFixed(2)}M`;
-  if (a >= 1e4) return `${+(v / 1e3).toFixed(1)}k`;
-  if (a !== 0 && a < 1e-3) return v.toExponential(1);
-  return String(+v.toPrecision(4));
 }
 
 /** Columns [x, y, lo?, hi?] per line, x ascending and non-null, positive where log. */
@@ -101,8 +93,11 @@ export function Chart({ title, lines, log = false, xKind = "iteration", height =
       cursor: { drag: { x: true, y: false } },
       scales: { x: { time: false }, y: log ? { distr: 3 } : {} },
       axes: [
-        { values: (_u, ticks) => ticks.map((t) => (xKind === "wall_time" ? clockLabel(t) : compact(t))), size: 36 },
-        { values: (_u, ticks) => ticks.map(compact), size: (_u, values) => 14 + 7 * Math.max(2, ...(values ?? []).map((v) => String(v).length)) },
+        { values: (_u, ticks, _i, _space, incr) => ticks.map((t) => (xKind === "wall_time" ? clockLabel(t) : tickLabel(t, incr))), size: 36 },
+        {
+          values: (_u, ticks, _i, _space, incr) => ticks.map((t) => (log ? logTickLabel(t) : tickLabel(t, incr))),
+          size: (_u, values) => 22 + 7.5 * Math.max(3, ...(values ?? []).map((v) => String(v).length)),
+        },
       ],
     };
     const u = new uPlot(opts, data(), el);
@@ -128,7 +123,7 @@ export function Chart({ title, lines, log = false, xKind = "iteration", height =
       </figure>
     );
   }
-  const points = lines.reduce((n, l) => n + (l.markers ? 0 : l.y.length), 0);
+  const points = lines.reduce((n, l) => n + (l.markers || l.label === "raw" ? 0 : l.y.length), 0);
   return (
     <figure class="chart" data-metric={title} data-points={points}>
       <figcaption>{title}</figcaption>

@@ -155,13 +155,23 @@ export function ComparePage({ query }: { query: URLSearchParams }) {
               )}
             </div>
             <div class="card">
-              <h3>Final evaluations (mean)</h3>
-              {evalKeys.length === 0 ? <p class="muted">None of these runs has an evaluation record.</p> : (
-                <table class="table finals">
-                  <thead><tr><th>run</th>{evalKeys.map((k) => <th>{k}</th>)}</tr></thead>
-                  <tbody>{runs.map((r, i) => <tr><td style={{ color: PALETTE[i % PALETTE.length] }}>#{r.job.id}</td>{evalKeys.map((k) => <td>{num(finals[i][k])}</td>)}</tr>)}</tbody>
-                </table>
-              )}
+              <h3>Final evaluations (mean) and last {chosen}</h3>
+              <table class="table finals">
+                <thead><tr><th>run</th>{evalKeys.map((k) => <th>{k}</th>)}<th>last {chosen}</th></tr></thead>
+                <tbody>
+                  {runs.map((r, i) => {
+                    const s = curves[r.job.id]?.s;
+                    return (
+                      <tr>
+                        <td style={{ color: PALETTE[i % PALETTE.length] }}>#{r.job.id}</td>
+                        {evalKeys.map((k) => <td>{num(finals[i][k])}</td>)}
+                        <td>{s && s.value.length ? num(s.value[s.value.length - 1], 4) : "–"}</td>
+                      </tr>
+                    );
+                  })}
+                </tbody>
+              </table>
+              {evalKeys.length === 0 && <p class="muted">None of these runs has an evaluation record.</p>}
             </div>
           </div>
         </>

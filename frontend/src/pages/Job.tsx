@@ -76,7 +76,9 @@ function Headline({ job, series, evals }: { job: Job; series: Map<string, Series
   const lastWall = Math.max(0, ...[...series.values()].map((s) => s.wall_time[s.wall_time.length - 1] ?? 0));
   const items: [string, string][] = samples
     ? [["samples", num(last(samples))], ["samples/s", num(last(series.get("samples_per_s")))]]
-    : [["steps", Number.isFinite(steps) ? num(steps) : "–"], ["steps/s", Number.isFinite(steps) && lastWall > 0 ? num(steps / lastWall) : "–"]];
+    : Number.isFinite(steps)
+      ? [["steps", num(steps)], ["steps/s", lastWall > 0 ? num(steps / lastWall) : "–"]]
+      : [];
   if (records.length || job.kind === "train" || job.kind === "evaluate") {
     items.push(
       ["best eval length", num(best("length", Math.max))],
@@ -102,11 +104,12 @@ function Curves({ series, evals, loaded }: { series: Map<string, Series>; evals:
   const samples = series.get("samples");
   const names = [...series.keys()].sort(chartOrder);
   if (loaded && names.length === 0) return <p class="muted empty">No metrics logged yet.</p>;
-  const line = (s: Series, color: string, label = s.name): Line => {
+  const lines = (s: Series, color: string): Line[] => {
     const x = xValues(s, axis, samples);
-    const y = ema(s.value, smooth);
     const banded = bands && s.n.some((n) => n > 1);
-    return { label, color, x, y, lo: banded ? s.min : undefined, hi: banded ? s.max : undefined };
+    const main: Line = { label: s.name, color, x, y: ema(s.value, smooth), lo: banded ? s.min : undefined, hi: banded ? s.max : undefined };
+    // smoothed: the raw curve stays visible, faint, behind it
+    return smooth > 0 ? [{ label: "raw", color: `${color}55`, x, y: s.value }, main] : [main];
   };
   const evalMarkers = (s: Series, quantity: string): Line | null => {
     const pts = evals.filter((e) => Number.isFinite(e.summary[quantity]) && e.iteration !== null);
@@ -156,10 +159,10 @@ function Curves({ series, evals, loaded }: { series: Map<string, Series>; evals:
             <div class="charts">
               {members.map((n) => {
                 const s = series.get(n)!;
-                const lines = [line(s, "#2563eb")];
+                const drawn = lines(s, "#2563eb");
                 const marks = EVAL_OF[n] ? evalMarkers(s, EVAL_OF[n]) : null;
-                if (marks) lines.push(marks);
-                return <Chart title={n} lines={lines} log={log} xKind={axis} />;
+                if (marks) drawn.push(marks);
+                return <Chart title={n} lines={drawn} log={log} xKind={axis} />;
               })}
             </div>
           </div>
