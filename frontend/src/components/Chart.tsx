@@ -91,7 +91,8 @@ export function Chart({ title, lines, log = false, xKind = "iteration", height =
       bands,
       legend: { show: true, live: true },
       cursor: { drag: { x: true, y: false } },
-      scales: { x: { time: false }, y: log ? { distr: 3 } : {} },
+      // stacked areas rest on zero
+      scales: { x: { time: false }, y: log ? { distr: 3 } : lines.some((l) => l.fill) ? { range: (_u, lo, hi) => [Math.min(0, lo), hi + (hi - Math.min(0, lo)) * 0.05] } : {} },
       axes: [
         { values: (_u, ticks, _i, _space, incr) => ticks.map((t) => (xKind === "wall_time" ? clockLabel(t) : tickLabel(t, incr))), size: 36 },
         {

@@ -68,7 +68,7 @@ function Headline({ job, series, evals }: { job: Job; series: Map<string, Series
   const records = [...evals.map((e) => e.summary), ...(finals ? [Object.fromEntries(Object.entries(finals).map(([k, v]) => [k, v?.mean]))] : [])];
   const best = (k: string, pick: (a: number, b: number) => number) => {
     const vs = records.map((r) => r[k]).filter((v): v is number => Number.isFinite(v));
-    return vs.length ? vs.reduce(pick) : null;
+    return vs.length ? vs.reduce((a, b) => pick(a, b)) : null;
   };
   const samples = series.get("samples");
   // a run that counts no samples (synthetic, offline stages) shows its steps instead

@@ -77,11 +77,28 @@ export function Report({ job, evals }: { job: Job; evals: EvalRecord[] }) {
     }
   }, [job.id, names]);
   const result = job.result ? describeRecord(job.result) : [];
+  const timeline = evals.filter((e) => Object.keys(e.summary).length);
+  const quantities = [...new Set(timeline.flatMap((e) => Object.keys(e.summary)))];
   return (
     <div class="report">
       {isOffline(job.kind) && <p class="muted">Offline stage <b>{job.kind}</b>: its learning curves are under Curves; its records below.</p>}
       {result.length > 0 && (
         <div class="card report-block"><h3>Result</h3>{result.map((b) => <BlockView b={b} />)}</div>
+      )}
+      {timeline.length > 1 && (
+        <div class="card report-block">
+          <h3>Evaluations over training (means)</h3>
+          <div class="table-wrap">
+            <table class="table eval-timeline">
+              <thead><tr><th>record</th><th>iteration</th><th>samples</th>{quantities.map((q) => <th>{q}</th>)}</tr></thead>
+              <tbody>
+                {timeline.map((e) => (
+                  <tr><td class="mono">{e.name}</td><td>{e.iteration ?? ""}</td><td>{num(e.samples)}</td>{quantities.map((q) => <td>{num(e.summary[q], 4)}</td>)}</tr>
+                ))}
+              </tbody>
+            </table>
+          </div>
+        </div>
       )}
       {evals.length === 0 && <p class="muted empty">No evaluation records (they are read where the API shares the workers' disk).</p>}
       {evals.map((e) => (
