@@ -107,7 +107,7 @@ export function JobsPage({ query }: { query: URLSearchParams }) {
           ))}
         </div>
         <span class="spacer" />
-        <input class="search" type="search" placeholder="Search id, name, kind, motion, config…" value={search} onInput={(e) => setSearch((e.target as HTMLInputElement).value)} />
+        <input class="search" type="search" placeholder="Search name, motion, config, #id…" value={search} onInput={(e) => setSearch((e.target as HTMLInputElement).value)} />
         <select aria-label="kind" value={kind} onChange={(e) => setQuery({ kind: (e.target as HTMLSelectElement).value })}>
           <option value="">all kinds</option>
           {(table?.kinds ?? []).map((k) => <option value={k}>{k}</option>)}
