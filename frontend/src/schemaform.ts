@@ -60,6 +60,27 @@ function title(name: string, raw: Schema): string {
   return raw.title ?? name.replace(/_/g, " ").replace(/^./, (c) => c.toUpperCase());
 }
 
+/** A union without a discriminator mapping is still a tagged one when every branch is a model
+ * fixing one common property (`const`, or an `enum` of values each picking that branch). */
+function taggedBranches(root: Schema, branches: Schema[] | undefined): { tag: string; options: { value: string; schema: Schema }[] } | null {
+  const models = (branches ?? []).filter((b) => b.type !== "null").map((b) => resolve(root, b));
+  if (models.length < 2 || !models.every((m) => m.properties)) return null;
+  const values = (m: Schema, p: string): string[] | null => {
+    const prop = m.properties[p] && resolve(root, m.properties[p]);
+    if (!prop) return null;
+    if (prop.const !== undefined) return [String(prop.const)];
+    return Array.isArray(prop.enum) ? prop.enum.map(String) : null;
+  };
+  for (const tag of Object.keys(models[0].properties)) {
+    const per = models.map((m) => values(m, tag));
+    if (per.some((v) => v === null)) continue;
+    const all = per.flat() as string[];
+    if (new Set(all).size !== all.length) continue; // a value must pick one branch
+    return { tag, options: models.flatMap((m, i) => per[i]!.map((value) => ({ value, schema: m }))) };
+  }
+  return null;
+}
+
 function scalarType(s: Schema): ScalarType {
   if (Array.isArray(s.enum)) return "enum";
   if (s.type === "array") {
@@ -92,6 +113,15 @@ function field(root: Schema, name: string, raw: Schema, path: string[], required
       return { value, title: opt.title ?? value, fields };
     });
     return { kind: "union", path, title: title(name, raw), description: s.description, tag, options };
+  }
+  const tagged = taggedBranches(root, s.oneOf ?? s.anyOf);
+  if (tagged) {
+    const options = tagged.options.map(({ value, schema }) => ({
+      value,
+      title: schema.title ?? value,
+      fields: objectFields(root, schema, path).filter((f) => f.path[f.path.length - 1] !== tagged.tag),
+    }));
+    return { kind: "union", path, title: title(name, raw), description: s.description, tag: tagged.tag, options };
   }
   const t = s.type === "object" || (!s.type && s.properties) ? "object" : null;
   if (t && s.properties) {

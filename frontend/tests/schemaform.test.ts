@@ -96,3 +96,26 @@ describe("schema -> form", () => {
     expect(placeErrors(fields, "no such motion").other).toEqual(["no such motion"]);
   });
 });
+
+describe("a union without a discriminator mapping", () => {
+  it("is picked by the property every branch fixes", () => {
+    const schema = {
+      type: "object",
+      properties: {
+        env: { anyOf: [{ $ref: "#/$defs/Imitate" }, { $ref: "#/$defs/Gym" }] },
+      },
+      $defs: {
+        Imitate: { type: "object", title: "Imitate", properties: { id: { const: "mimic/HumanoidImitate-v0" }, motion: { type: "string", default: "walk" } } },
+        Gym: { type: "object", title: "Gym", properties: { id: { enum: ["Hopper-v5", "Walker2d-v5"] }, kwargs: { type: "object" } } },
+      },
+    };
+    const [env] = buildFields(schema) as UnionField[];
+    expect(env.kind).toBe("union");
+    expect(env.tag).toBe("id");
+    expect(env.options.map((o) => o.value)).toEqual(["mimic/HumanoidImitate-v0", "Hopper-v5", "Walker2d-v5"]);
+    const values = toValues([env], { env: { id: "Hopper-v5", kwargs: { a: 1 } } });
+    expect(toConfig([env], values)).toEqual({ env: { id: "Hopper-v5", kwargs: { a: 1 } } });
+    values["env"] = "mimic/HumanoidImitate-v0";
+    expect(toConfig([env], values)).toEqual({ env: { id: "mimic/HumanoidImitate-v0", motion: "walk" } });
+  });
+});
