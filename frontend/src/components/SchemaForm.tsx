@@ -18,7 +18,8 @@ interface Props {
 }
 
 const MOTION_FIELDS = new Set(["motion"]);
-const POLICY_FIELDS = new Set(["source", "path", "checkpoint", "policy"]);
+// fields naming a stored run or checkpoint (`job:ID`): policies, offline datasets and models
+const POLICY_FIELDS = new Set(["source", "path", "checkpoint", "policy", "dataset", "dynamics"]);
 
 function Scalar({ f, values, errors, pickers, onChange }: { f: ScalarField } & Omit<Props, "fields">) {
   const k = key(f.path);

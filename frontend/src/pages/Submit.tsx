@@ -34,11 +34,13 @@ export function SubmitPage({ query }: { query: URLSearchParams }) {
     get<Experiment[]>("/api/experiments").then(setExperiments);
     Promise.all([
       get<Motion[]>("/api/motions"),
-      get<JobTable>("/api/dashboard/jobs?kind=train&state=succeeded&limit=100"),
+      get<JobTable>("/api/dashboard/jobs?state=succeeded&limit=200"),
     ]).then(([motions, runs]) =>
       setPickers({
         motions: motions.map((m) => (m.source === "uploaded" ? `upload:${m.name}` : m.name)),
-        policies: runs.items.map((j) => ({ value: `job:${j.id}`, label: `#${j.id} ${j.name ?? ""} ${j.motion ?? ""}`.trim() })),
+        policies: runs.items
+          .filter((j) => j.kind !== "render" && j.kind !== "synthetic")
+          .map((j) => ({ value: `job:${j.id}`, label: `#${j.id} ${j.kind} ${j.name ?? ""} ${j.motion ?? ""}`.trim() })),
       }),
     );
   }, []);
