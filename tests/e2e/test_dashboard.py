@@ -12,6 +12,7 @@ from pathlib import Path
 
 import httpx
 import pytest
+import yaml
 from PIL import Image, ImageChops
 from playwright.sync_api import Page, expect, sync_playwright
 
@@ -213,6 +214,25 @@ def test_a_training_curve_gains_points_without_a_reload(page, served):
     shot(page, "job-curves")
     served.wait(job_id, {"succeeded"})
     expect(chart).to_have_attribute("data-points", str(WATCHED["steps"]), timeout=20_000)
+
+
+def test_a_training_run_shows_its_evaluations_on_the_curves_and_in_its_report(page, served):
+    config = yaml.safe_load((REPO / "configs" / "smoke_ppo.yaml").read_text())
+    config.update(iterations=4, eval_every=2, checkpoint_every=2)
+    job_id = served.submit("train", config, name="smoke-evals")
+    job = served.wait(job_id, {"succeeded", "failed"}, timeout=300)
+    assert job["state"] == "succeeded", job["error"]
+    records = served.http.get(f"/api/jobs/{job_id}/evals").json()
+    assert [r["name"] for r in records] == ["iter_00000001", "final"]
+    page.goto(f"{served.url}/#/jobs/{job_id}")
+    chart = page.locator("figure.chart[data-metric=episode_length]")
+    expect(chart.locator(".u-legend")).to_contain_text("eval length")
+    best = max(r["summary"]["length"] for r in records)
+    expect(page.locator("[data-stat='best eval length'] b")).to_have_text(f"{best:g}")
+    page.click(".tabs a:has-text('report')")
+    expect(page.locator(".eval-timeline tbody tr")).to_have_count(2)
+    expect(page.locator("[data-record=final] .stats")).to_contain_text("length")
+    shot(page, "report")
 
 
 def test_compare_two_runs(page, served):
