@@ -142,11 +142,18 @@ def test_submit_a_render_job_from_the_form_and_play_its_clip(page, served):
     page.fill("[data-field=seconds] input", "1")
     page.fill("[data-field=width] input", "96")
     page.fill("[data-field=height] input", "96")
+    page.click("text=+ new")
+    page.fill("input[aria-label='new experiment name']", "form-renders")
+    page.click("button:has-text('Create')")
+    expect(page.locator("#experiment option:checked")).to_have_text("form-renders")
     shot(page, "submit")
     page.click("button[type=submit]")
     page.wait_for_url(re.compile(r"#/jobs/\d+$"))
     job_id = int(page.url.rsplit("/", 1)[1])
-    assert served.job(job_id)["config"]["width"] == 96
+    job = served.job(job_id)
+    assert job["config"]["width"] == 96
+    experiments = {x["name"]: x["id"] for x in served.http.get("/api/experiments").json()}
+    assert job["experiment_id"] == experiments["form-renders"]
     expect(page.locator(".headline .badge")).to_have_text("succeeded", timeout=120_000)
     page.click(".tabs a:has-text('clips')")
     video = page.locator("video.clip-video")

@@ -25,6 +25,21 @@ export function SubmitPage({ query }: { query: URLSearchParams }) {
   const [errors, setErrors] = useState<Record<string, string>>({});
   const [other, setOther] = useState<string[]>([]);
   const [busy, setBusy] = useState(false);
+  const [newExp, setNewExp] = useState<string | null>(null);
+  const [expError, setExpError] = useState<string | null>(null);
+
+  const createExperiment = async () => {
+    if (!newExp?.trim()) return;
+    try {
+      const x = await post<Experiment>("/api/experiments", { name: newExp.trim() });
+      setExperiments([...experiments, x]);
+      setExperiment(String(x.id));
+      setNewExp(null);
+      setExpError(null);
+    } catch (err) {
+      setExpError(err instanceof ApiError ? String(err.detail) : String(err));
+    }
+  };
 
   useEffect(() => {
     get<Kind[]>("/api/kinds").then((k) => {
@@ -146,10 +161,23 @@ export function SubmitPage({ query }: { query: URLSearchParams }) {
             <div class="field">
               <label for="experiment">Experiment</label>
               <div class="control">
-                <select id="experiment" value={experiment} onChange={(e) => setExperiment((e.target as HTMLSelectElement).value)}>
-                  <option value="">none</option>
-                  {experiments.map((x) => <option value={x.id}>{x.name}</option>)}
-                </select>
+                <div class="inline">
+                  <select id="experiment" value={experiment} onChange={(e) => setExperiment((e.target as HTMLSelectElement).value)}>
+                    <option value="">none</option>
+                    {experiments.map((x) => <option value={x.id}>{x.name}</option>)}
+                  </select>
+                  {newExp === null ? (
+                    <button type="button" onClick={() => setNewExp("")}>+ new</button>
+                  ) : (
+                    <>
+                      <input type="text" aria-label="new experiment name" placeholder="experiment name" value={newExp}
+                        onInput={(e) => setNewExp((e.target as HTMLInputElement).value)}
+                        onKeyDown={(e) => { if (e.key === "Enter") { e.preventDefault(); createExperiment(); } }} />
+                      <button type="button" onClick={createExperiment}>Create</button>
+                    </>
+                  )}
+                </div>
+                {expError && <small class="field-error">{expError}</small>}
               </div>
             </div>
             <SchemaForm fields={fields} values={values} errors={errors} pickers={pickers} onChange={(k, v) => setValues({ ...values, [k]: v })} />

@@ -19,9 +19,9 @@ export function WorkersPage() {
   if (!workers) return <p class="muted">Loading…</p>;
   return (
     <section>
-      <h2>Workers</h2>
+      <div class="toolbar"><h2>Workers</h2><span class="muted">refreshed every 3 s; a heartbeat older than 30 s is flagged stale</span></div>
       {workers.length === 0 && <p class="muted">No worker has registered yet. Start one with <code>mimiclab worker</code> (or <code>mimiclab serve</code>).</p>}
-      <table class="table">
+      <table class="table jobs">
         <thead>
           <tr><th>Worker</th><th>Host</th><th>PID</th><th>State</th><th>Slots</th><th>Running</th><th>Started</th><th>Last heartbeat</th></tr>
         </thead>
