@@ -12,11 +12,32 @@ export type Block =
 const isNum = (v: unknown): v is number => typeof v === "number" && Number.isFinite(v);
 const isObj = (v: unknown): v is Record<string, unknown> => v !== null && typeof v === "object" && !Array.isArray(v);
 
+/** A stored evaluation trajectory (eval record key `trajectory`): joint positions of the
+ * simulated character per frame ([frame][joint] = x, y, z, y up), their parents, the frame rate
+ * and optionally the reference motion's positions at the same frames. */
+export interface Trajectory {
+  fps: number;
+  parents: number[];
+  frames: number[][][];
+  reference?: number[][][];
+}
+
+export function trajectoryOf(record: Record<string, unknown>): Trajectory | null {
+  const t = record.trajectory as Partial<Trajectory> | undefined;
+  if (!t || !isNum(t.fps) || !Array.isArray(t.parents) || !Array.isArray(t.frames) || t.frames.length === 0) return null;
+  const joints = t.parents.length;
+  const ok = (f: unknown) => Array.isArray(f) && f.length === joints && f.every((p) => Array.isArray(p) && p.length === 3);
+  if (!t.frames.every(ok)) return null;
+  const reference = Array.isArray(t.reference) && t.reference.length && t.reference.every(ok) ? t.reference : undefined;
+  return { fps: t.fps, parents: t.parents, frames: t.frames, reference };
+}
+
 export function describeRecord(record: Record<string, unknown>, prefix = ""): Block[] {
   const scalars: [string, string | number | boolean][] = [];
   const stats: { key: string; mean: number; std?: number; min?: number; max?: number }[] = [];
   const rest: Block[] = [];
   for (const [k, v] of Object.entries(record)) {
+    if (!prefix && k === "trajectory") continue; // played in the 3D viewer instead
     const key = prefix + k;
     if (isNum(v) || typeof v === "string" || typeof v === "boolean") scalars.push([key, v]);
     else if (isObj(v) && isNum(v.mean)) {

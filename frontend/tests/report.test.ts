@@ -1,5 +1,5 @@
 import { describe, expect, it } from "vitest";
-import { describeRecord } from "../src/report";
+import { describeRecord, trajectoryOf } from "../src/report";
 
 describe("evaluation record -> report blocks", () => {
   it("finds facts, summaries, histograms, curves and tables, nested ones too", () => {
@@ -23,5 +23,20 @@ describe("evaluation record -> report blocks", () => {
   it("does not take a mismatched histogram for one", () => {
     const blocks = describeRecord({ h: { counts: [1, 2], edges: [0, 1] } });
     expect(blocks.some((b) => b.type === "histogram")).toBe(false);
+  });
+});
+
+
+describe("a stored evaluation trajectory", () => {
+  const frame = [[0, 1, 0], [0, 0.5, 0]];
+  it("is taken when its frames match its skeleton, and kept out of the tables", () => {
+    const record = { trajectory: { fps: 30, parents: [-1, 0], frames: [frame, frame], reference: [frame] }, length: { mean: 2 } };
+    expect(trajectoryOf(record)).toEqual({ fps: 30, parents: [-1, 0], frames: [frame, frame], reference: [frame] });
+    expect(describeRecord(record).map((b) => b.type)).toEqual(["stats"]);
+  });
+
+  it("is refused when a frame has the wrong number of joints", () => {
+    expect(trajectoryOf({ trajectory: { fps: 30, parents: [-1, 0, 1], frames: [frame] } })).toBeNull();
+    expect(trajectoryOf({ trajectory: { fps: 30, parents: [-1, 0], frames: [frame], reference: [[[0, 0]]] } })?.reference).toBeUndefined();
   });
 });

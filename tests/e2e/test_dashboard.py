@@ -4,6 +4,7 @@ play a clip, compare, cancel, upload a motion, view it in 3D. A screenshot of ev
 in out/dashboard/ (the test artefacts)."""
 
 import io
+import json
 import re
 import shutil
 import subprocess
@@ -309,6 +310,35 @@ def test_the_3d_viewer_draws_the_clip_and_follows_the_scrubber(page, served):
     changed = ImageChops.difference(first, moved).convert("L").point(lambda v: v > 24 and 255)
     assert sum(1 for v in changed.getdata() if v) > 500, "scrubbing did not change the picture"
     shot(page, "viewer")
+
+
+def test_a_stored_evaluation_trajectory_plays_beside_its_reference(page, served):
+    """No learner writes `trajectory` into its evaluation records yet; a record in that format
+    (joint positions of the walk clip, its reference half a cycle later) is played as one."""
+    job_id = served.submit("synthetic", {**SYNTHETIC, "steps": 3})
+    served.wait(job_id, {"succeeded"})
+    walk = served.http.get("/api/motions/walk").json()
+    frames = walk["frames"]
+    half = len(frames) // 2
+    record = {
+        "length": {"mean": 20.0, "std": 0.0, "min": 20.0, "max": 20.0},
+        "trajectory": {
+            "fps": walk["fps"],
+            "parents": walk["parents"],
+            "frames": frames,
+            "reference": frames[half:] + frames[:half],
+        },
+    }
+    folder = served.home / "runs" / str(job_id) / "eval"
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "final.json").write_text(json.dumps(record))
+    page.goto(f"{served.url}/#/jobs/{job_id}?tab=report")
+    expect(page.locator(".trajectory .legend-ghost")).to_be_visible(timeout=30_000)
+    image = canvas_image(page)
+    ghost = sum(1 for r, g, b in image.getdata() if r > 200 and 120 < g < 200 and b < 120)
+    figure = sum(1 for r, g, b in image.getdata() if b > 150 and r < 110)
+    assert ghost > 300 and figure > 300, (ghost, figure)  # both figures drawn
+    shot(page, "trajectory")
 
 
 def test_workers_page_shows_the_embedded_worker(page, served):

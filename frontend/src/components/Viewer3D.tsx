@@ -8,12 +8,14 @@ interface Props {
   parents: number[];
   fps: number;
   label?: string;
+  /** a second figure drawn translucent beside the first (an evaluation's reference motion) */
+  ghost?: number[][][];
 }
 
 const UP = new THREE.Vector3(0, 1, 0);
 const RADIUS = 0.045;
 
-export function Viewer3D({ frames, parents, fps, label }: Props) {
+export function Viewer3D({ frames, parents, fps, label, ghost }: Props) {
   const box = useRef<HTMLDivElement>(null);
   const api = useRef<{ show: (f: number) => void } | null>(null);
   const [frame, setFrame] = useState(0);
@@ -53,24 +55,28 @@ export function Viewer3D({ frames, parents, fps, label }: Props) {
     grid.rotation.x = -Math.PI / 2;
     scene.add(grid);
 
-    const bone = new THREE.MeshStandardMaterial({ color: "#3b6fd8", roughness: 0.55 });
-    const jointMat = new THREE.MeshStandardMaterial({ color: "#1f3f86", roughness: 0.5 });
-    const capsules: (THREE.Mesh | null)[] = parents.map((p) =>
-      p < 0 ? null : new THREE.Mesh(new THREE.CapsuleGeometry(RADIUS, 1, 4, 12), bone),
-    );
-    const joints = parents.map(() => new THREE.Mesh(new THREE.SphereGeometry(RADIUS * 1.25, 14, 10), jointMat));
-    for (const c of capsules) if (c) scene.add(c);
-    for (const j of joints) scene.add(j);
+    const figure = (color: string, jointColor: string, opacity: number) => {
+      const transparent = opacity < 1;
+      const bone = new THREE.MeshStandardMaterial({ color, roughness: 0.55, transparent, opacity });
+      const jointMat = new THREE.MeshStandardMaterial({ color: jointColor, roughness: 0.5, transparent, opacity });
+      const capsules: (THREE.Mesh | null)[] = parents.map((p) =>
+        p < 0 ? null : new THREE.Mesh(new THREE.CapsuleGeometry(RADIUS, 1, 4, 12), bone),
+      );
+      const joints = parents.map(() => new THREE.Mesh(new THREE.SphereGeometry(RADIUS * 1.25, 14, 10), jointMat));
+      for (const c of capsules) if (c) scene.add(c);
+      for (const j of joints) scene.add(j);
+      return { capsules, joints };
+    };
+    const main = figure("#3b6fd8", "#1f3f86", 1);
+    const shadow = ghost ? figure("#f59e0b", "#b45309", 0.45) : null;
     const a = new THREE.Vector3(), b = new THREE.Vector3(), d = new THREE.Vector3();
-
-    const show = (f: number) => {
-      const pose = frames[Math.max(0, Math.min(frames.length - 1, f))];
-      pose.forEach((p, i) => joints[i].position.set(p[0], p[1], p[2]));
+    const pose = (fig: ReturnType<typeof figure>, p: number[][]) => {
+      p.forEach((q, i) => fig.joints[i].position.set(q[0], q[1], q[2]));
       parents.forEach((parent, i) => {
-        const c = capsules[i];
+        const c = fig.capsules[i];
         if (!c) return;
-        a.fromArray(pose[parent]);
-        b.fromArray(pose[i]);
+        a.fromArray(p[parent]);
+        b.fromArray(p[i]);
         d.subVectors(b, a);
         const len = d.length();
         c.position.addVectors(a, b).multiplyScalar(0.5);
@@ -78,7 +84,14 @@ export function Viewer3D({ frames, parents, fps, label }: Props) {
         // the unit capsule's cylinder is 1 long: scale it to the bone, keep the caps round
         c.scale.set(1, Math.max(len - 2 * RADIUS, 1e-3), 1);
       });
-      const root = pose[0];
+    };
+
+    const show = (f: number) => {
+      const k = Math.max(0, Math.min(frames.length - 1, f));
+      const current = frames[k];
+      pose(main, current);
+      if (shadow && ghost) pose(shadow, ghost[Math.min(k, ghost.length - 1)]);
+      const root = current[0];
       camera.position.set(root[0] + 1.9, 1.35, root[2] + 2.5);
       camera.lookAt(root[0], 0.75, root[2]);
       // the floor follows the figure in whole cells, so the grid appears fixed
@@ -92,7 +105,7 @@ export function Viewer3D({ frames, parents, fps, label }: Props) {
       el.removeChild(renderer.domElement);
       api.current = null;
     };
-  }, [frames, parents]);
+  }, [frames, parents, ghost]);
 
   useEffect(() => api.current?.show(frame), [frame, frames]);
 
@@ -136,6 +149,7 @@ export function Viewer3D({ frames, parents, fps, label }: Props) {
           </select>
         </label>
         {label && <span class="muted">{label}</span>}
+        {ghost && <span class="legend-ghost">■ reference</span>}
       </div>
     </div>
   );

@@ -5,7 +5,8 @@ import type { EvalRecord, Job } from "../api";
 import { get } from "../api";
 import { Chart } from "../components/Chart";
 import type { Block } from "../report";
-import { describeRecord } from "../report";
+import type { Viewer3D as ViewerType } from "../components/Viewer3D";
+import { describeRecord, trajectoryOf } from "../report";
 import { num } from "../util";
 
 const OFFLINE = new Set(["dataset", "dynamics", "milo", "bc"]);
@@ -68,6 +69,21 @@ function BlockView({ b }: { b: Block }) {
   );
 }
 
+function TrajectoryView({ record }: { record: Record<string, unknown> }) {
+  const [Viewer, setViewer] = useState<typeof ViewerType | null>(null);
+  const t = trajectoryOf(record);
+  useEffect(() => {
+    if (t) import("../components/Viewer3D").then((mod) => setViewer(() => mod.Viewer3D));
+  }, [!!t]);
+  if (!t) return null;
+  return (
+    <div class="trajectory">
+      <h4>Evaluation episode in 3D {t.reference && <span class="muted">(beside its reference)</span>}</h4>
+      {Viewer ? <Viewer frames={t.frames} parents={t.parents} fps={t.fps} ghost={t.reference} /> : <p class="muted">loading the viewer…</p>}
+    </div>
+  );
+}
+
 export function Report({ job, evals }: { job: Job; evals: EvalRecord[] }) {
   const [records, setRecords] = useState<Record<string, Record<string, unknown>>>({});
   const names = evals.map((e) => e.name).join(",");
@@ -105,6 +121,7 @@ export function Report({ job, evals }: { job: Job; evals: EvalRecord[] }) {
         <div class="card report-block" data-record={e.name}>
           <h3>{e.name}{e.iteration !== null ? ` · iteration ${e.iteration}` : ""}</h3>
           {records[e.name] ? describeRecord(records[e.name]).map((b) => <BlockView b={b} />) : <p class="muted">loading…</p>}
+          {records[e.name] && <TrajectoryView record={records[e.name]} />}
         </div>
       ))}
     </div>
