@@ -165,7 +165,8 @@ class Supervisor:
                 rc = proc.poll()
                 try:
                     pulse = self._pulse(job_id, run_dir, proc.pid)
-                    ingest.poll()
+                    if pulse.owned:  # (a job taken from us gets none of this run's rows)
+                        ingest.poll()
                 except DBAPIError as e:  # the run goes on; catch up once the database is back
                     log.warning("job %s: database unavailable (%s)", job_id, type(e.orig).__name__)
                     time.sleep(self.settings.poll_interval_s)

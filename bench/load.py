@@ -1,0 +1,224 @@
+"""The service under concurrent load, on loopback, in both modes (`mimiclab serve` as a person
+runs it: API + dashboard + its worker, as a subprocess).
+
+Per mode (embedded: SQLite + filesystem transport; Redis + PostgreSQL), one burst each of:
+- N concurrent `GET /api/jobs` for N in --reads (default 50, 100, 200);
+- --submits concurrent `POST /api/jobs` (synthetic, 1 step), each with a unique name: how
+  many were answered 201 and how many are stored (each must be stored exactly once);
+- --uploads concurrent `POST /api/motions` of a shipped clip under unique names;
+while a probe asks `/api/health` every 0.25 s throughout. Prints the status codes
+("timeout" = no answer within --timeout s), p50/p99/max latency per burst, the health
+probe's p50/max, and the load average; the last line is one JSON object.
+Goal (issue 11): 200 concurrent reads with 0 errors and p99 < 2 s; every submit answered and
+stored exactly once; /api/health within 1 s throughout.
+Run: .venv/bin/python bench/load.py [--reads 50,100,200] [--submits 50] [--uploads 10]
+"""
+
+import argparse
+import asyncio
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from collections import Counter
+from pathlib import Path
+
+import httpx
+from sqlalchemy import create_engine, select
+
+from backend.models import Job
+from backend.testing import REDIS_URL, Proc, free_port, pg_database, service_env, wait_for
+
+REPO = Path(__file__).resolve().parents[1]
+MIMICLAB = [sys.executable, "-c", "import sys; from backend.cli import main; sys.exit(main())"]
+CLIP = (REPO / "motions" / "humanoid3d_walk.txt").read_bytes()
+
+
+def pct(values: list[float], q: float) -> float:
+    if not values:
+        return float("nan")
+    ordered = sorted(values)
+    return ordered[min(len(ordered) - 1, round(q / 100 * (len(ordered) - 1)))]
+
+
+class Server:
+    """`mimiclab serve` with its worker in a fresh home, and a token for it."""
+
+    def __init__(self, home: Path, database_url: str | None, broker_url: str | None):
+        home.mkdir(parents=True)
+        self.port = free_port()
+        queue = f"mimiclab-load-{uuid.uuid4().hex[:8]}"
+        self.env = service_env(home, database_url, broker_url, port=self.port, queue=queue)
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.db_url = database_url or f"sqlite:///{home / 'mimiclab.db'}"
+        self.proc = Proc([*MIMICLAB, "serve"], self.env, home / "serve.log")
+        wait_for(self._up, 120, "mimiclab serve to answer", every=0.2)
+        out = subprocess.run(
+            [*MIMICLAB, "token", "create", "--name", "load"],
+            env=self.env,
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        self.auth = {"Authorization": f"Bearer {out.stdout.strip().splitlines()[-1]}"}
+
+    def _up(self) -> bool:
+        try:
+            return httpx.get(f"{self.url}/api/health", timeout=2).status_code == 200
+        except httpx.HTTPError:
+            return False
+
+    def stop(self) -> None:
+        self.proc.stop(90)
+
+
+async def timed(client: httpx.AsyncClient, method: str, url: str, **kw) -> tuple[str, float]:
+    t0 = time.perf_counter()
+    try:
+        r = await client.request(method, url, **kw)
+        code = str(r.status_code)
+    except httpx.TimeoutException:
+        code = "timeout"
+    except httpx.HTTPError as e:
+        code = type(e).__name__
+    return code, time.perf_counter() - t0
+
+
+async def burst(server: Server, n: int, timeout: float, make) -> list[tuple[str, float]]:
+    """n requests started together, each on its own connection."""
+    limits = httpx.Limits(max_connections=n, max_keepalive_connections=0)
+    async with httpx.AsyncClient(
+        base_url=server.url, headers=server.auth, timeout=timeout, limits=limits
+    ) as client:
+        return await asyncio.gather(*(make(client, i) for i in range(n)))
+
+
+async def health_probe(url: str, stop: asyncio.Event, out: list[float]) -> None:
+    async with httpx.AsyncClient(base_url=url, timeout=30) as client:
+        while not stop.is_set():
+            code, dt = await timed(client, "GET", "/api/health")
+            out.append(dt if code == "200" else float("inf"))
+            await asyncio.sleep(0.25)
+
+
+def summary(results: list[tuple[str, float]]) -> dict:
+    times = [dt for _, dt in results]
+    return {
+        "codes": dict(sorted(Counter(c for c, _ in results).items())),
+        "p50_s": round(pct(times, 50), 4),
+        "p99_s": round(pct(times, 99), 4),
+        "max_s": round(max(times), 4),
+    }
+
+
+async def run_mode(server: Server, args) -> dict:
+    out: dict = {}
+    stop, health = asyncio.Event(), []
+    probe = asyncio.create_task(health_probe(server.url, stop, health))
+    tag = uuid.uuid4().hex[:6]
+    async with httpx.AsyncClient(base_url=server.url, headers=server.auth, timeout=60) as c:
+        for i in range(20):  # a list worth reading
+            body = {"kind": "synthetic", "config": {"steps": 1}, "name": f"seed-{tag}-{i}"}
+            await timed(c, "POST", "/api/jobs", json=body)
+    for n in args.reads:
+        res = await burst(server, n, args.timeout, lambda c, i: timed(c, "GET", "/api/jobs"))
+        out[f"reads_{n}"] = summary(res)
+        print(f"  {n:>3} concurrent GET /api/jobs   {fmt(out[f'reads_{n}'])}", flush=True)
+
+    def submit(c, i):
+        body = {"kind": "synthetic", "config": {"steps": 1}, "name": f"load-{tag}-{i}"}
+        return timed(c, "POST", "/api/jobs", json=body)
+
+    res = await burst(server, args.submits, args.timeout, submit)
+    stored = await count_stored(server, f"load-{tag}-")
+    out["submits"] = {**summary(res), "stored": stored}
+    print(
+        f"  {args.submits:>3} concurrent submits         {fmt(out['submits'])}"
+        f"  stored {sum(stored.values())} ({len(stored)} distinct names,"
+        f" max {max(stored.values(), default=0)} per name)",
+        flush=True,
+    )
+
+    def upload(c, i):
+        files = {"file": (f"load{tag}{i}.txt", CLIP)}
+        return timed(c, "POST", "/api/motions", files=files)
+
+    res = await burst(server, args.uploads, args.timeout, upload)
+    out["uploads"] = summary(res)
+    print(f"  {args.uploads:>3} concurrent uploads         {fmt(out['uploads'])}", flush=True)
+    stop.set()
+    await probe
+    answered = [h for h in health if h != float("inf")]
+    out["health"] = {
+        "probes": len(health),
+        "unanswered": len(health) - len(answered),  # no 200 within 30 s
+        "p50_s": round(pct(answered, 50), 4),
+        "max_answered_s": round(max(answered), 4) if answered else None,
+        "over_1s": sum(h > 1.0 for h in health),
+    }
+    h = out["health"]
+    print(
+        f"  /api/health throughout: {h['probes']} probes, {h['unanswered']} unanswered,"
+        f" p50 {h['p50_s'] * 1e3:.1f} ms, max answered {h['max_answered_s'] * 1e3:.1f} ms,"
+        f" {h['over_1s']} over 1 s",
+        flush=True,
+    )
+    return out
+
+
+async def count_stored(server: Server, prefix: str) -> dict[str, int]:
+    """Jobs stored per submitted name, read from the database itself (the API may be down)."""
+    # a plain engine, not the service's: its way of opening transactions is under test
+    engine = create_engine(
+        server.db_url, connect_args={"timeout": 120} if "sqlite" in server.db_url else {}
+    )
+    try:
+        with engine.connect() as conn:
+            names = conn.scalars(select(Job.name).where(Job.name.startswith(prefix))).all()
+    finally:
+        engine.dispose()
+    return dict(Counter(names))
+
+
+def fmt(s: dict) -> str:
+    codes = " ".join(f"{k}x{v}" for k, v in s["codes"].items())
+    return (
+        f"p50 {s['p50_s'] * 1e3:7.1f} ms  p99 {s['p99_s'] * 1e3:7.1f} ms"
+        f"  max {s['max_s'] * 1e3:7.1f} ms  [{codes}]"
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--reads", default="50,100,200", help="concurrency levels of the reads")
+    ap.add_argument("--submits", type=int, default=50)
+    ap.add_argument("--uploads", type=int, default=10)
+    ap.add_argument("--timeout", type=float, default=30.0, help="client time-out per request")
+    ap.add_argument("--modes", default="embedded,redis_pg")
+    args = ap.parse_args()
+    args.reads = [int(n) for n in args.reads.split(",")]
+    results: dict = {"load_average_start": os.getloadavg()}
+    print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}", flush=True)
+    with tempfile.TemporaryDirectory() as tmp, pg_database() as pg_url:
+        modes = {
+            "embedded": (None, None),
+            "redis_pg": (pg_url, f"{REDIS_URL}/13"),
+        }
+        for name in args.modes.split(","):
+            db_url, broker = modes[name]
+            print(f"== {name}", flush=True)
+            server = Server(Path(tmp) / name, db_url, broker)
+            try:
+                results[name] = asyncio.run(run_mode(server, args))
+            finally:
+                server.stop()
+    results["load_average_end"] = os.getloadavg()
+    print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}", flush=True)
+    print(json.dumps(results))
+
+
+if __name__ == "__main__":
+    main()
