@@ -97,12 +97,21 @@ CHARTS_DRAWN = """(n) => {
 }"""
 
 
-def open_curves(page, api: Api, job_id: int, charts: int) -> float:
-    """ms from navigation start to every chart drawn (the frame after its data is set)."""
+SERIES_REQUEST = """() => {
+  const r = performance.getEntriesByType("resource").find((e) => /\\/metrics\\?/.test(e.name));
+  return r ? [r.startTime, r.responseEnd] : [0, 0];
+}"""
+
+
+def open_curves(page, api: Api, job_id: int, charts: int) -> tuple[float, float, float]:
+    """ms from navigation start to every chart drawn (the frame after its data is set), and
+    when the series request went out and its response ended."""
     page.goto("about:blank")  # a fresh document: nothing cached in the page
     page.goto(f"{api.url}/#/jobs/{job_id}")
     page.wait_for_function(CHARTS_DRAWN, arg=charts, timeout=60_000, polling="raf")
-    return page.evaluate("new Promise((r) => requestAnimationFrame(() => r(performance.now())))")
+    drawn = page.evaluate("new Promise((r) => requestAnimationFrame(() => r(performance.now())))")
+    start, end = page.evaluate(SERIES_REQUEST)
+    return drawn, start, end
 
 
 def bench_curves(page, api: Api, points: int, repeats: int) -> dict:
@@ -114,9 +123,15 @@ def bench_curves(page, api: Api, points: int, repeats: int) -> dict:
     print(f"  wrote {points:,} points x {len(SERIES)} series in {time.perf_counter() - t0:.1f} s")
     out = {}
     for label, job_id in (("1k", small), ("big", big)):
-        times = [open_curves(page, api, job_id, len(SERIES)) for _ in range(repeats + 1)][1:]
-        out[label] = statistics.median(times)
-        print(f"  curves of the {label} job open in {out[label]:.0f} ms (median of {repeats})")
+        runs = [open_curves(page, api, job_id, len(SERIES)) for _ in range(repeats + 1)][1:]
+        out[label] = statistics.median(r[0] for r in runs)
+        out[f"{label}_request"] = statistics.median(r[2] - r[1] for r in runs)
+        out[f"{label}_sent"] = statistics.median(r[1] for r in runs)
+        print(
+            f"  curves of the {label} job open in {out[label]:.0f} ms (median of {repeats});"
+            f" series request sent at {out[f'{label}_sent']:.0f} ms, answered in"
+            f" {out[f'{label}_request']:.0f} ms"
+        )
     return out
 
 
@@ -282,6 +297,8 @@ def main() -> None:
         "curves_open_ms": round(curves["big"]),
         "curves_open_1k_ms": round(curves["1k"]),
         "curves_ratio_to_1k": round(curves["big"] / curves["1k"], 2),
+        "series_request_ms": round(curves["big_request"]),
+        "series_request_1k_ms": round(curves["1k_request"]),
         "live_point_p50_ms": round(statistics.median(live)),
         "live_point_max_ms": round(max(live)),
         "jobs": args.jobs,

@@ -17,7 +17,8 @@ from pydantic import BaseModel, Field
 from sqlalchemy import String, cast, func, or_, select
 
 from backend.deps import AppSettings, DbSession, job_or_404
-from backend.models import Job, Metric
+from backend.metricstore import ROLLUP_WIDTHS
+from backend.models import Job, Metric, MetricRollup
 from backend.routes.jobs import job_out
 from backend.schemas import INT32_MAX, JobState, Progress, RowId, Text
 
@@ -48,6 +49,10 @@ class JobTable(BaseModel):
 
 class MetricCursor(BaseModel):
     last_id: int = Field(description="the newest metric row id of the job (0: none yet)")
+
+
+class SeriesNames(BaseModel):
+    names: list[str]
 
 
 class EvalRecord(BaseModel):
@@ -123,6 +128,20 @@ def job_table(
             )
         )
     return JobTable(items=items, total=total, counts=counts, kinds=kinds)
+
+
+@router.get("/jobs/{job_id}/metrics/series")
+def series_names(job_id: RowId, s: DbSession) -> SeriesNames:
+    """The job's metric names, read off the widest rollups (every stored row is rolled up):
+    a few rows per series, where /metric-names counts all of a long run's millions."""
+    job_or_404(s, job_id)
+    names = s.scalars(
+        select(MetricRollup.name)
+        .where(MetricRollup.job_id == job_id, MetricRollup.width == ROLLUP_WIDTHS[-1])
+        .distinct()
+        .order_by(MetricRollup.name)
+    )
+    return SeriesNames(names=list(names))
 
 
 @router.get("/jobs/{job_id}/metrics/cursor")

@@ -213,11 +213,23 @@ export async function download(path: string, filename: string): Promise<void> {
   setTimeout(() => URL.revokeObjectURL(url), 10_000);
 }
 
-export async function metrics(jobId: number, names: string[] | null, maxPoints: number): Promise<Series[]> {
-  const q = new URLSearchParams({ max_points: String(maxPoints) });
-  if (names) q.set("names", names.join(","));
-  const out = await get<{ series: Series[] }>(`/api/jobs/${jobId}/metrics?${q}`);
-  return out.series;
+/** The job's metric names (read off the rollups: cheap however long the run). */
+export async function seriesNames(jobId: number): Promise<string[]> {
+  return (await get<{ names: string[] }>(`/api/jobs/${jobId}/metrics/series`)).names;
+}
+
+/** The named series at most maxPoints each, asked for in parallel batches (the API takes up to
+ * 100 names a request; smaller batches let the server read them side by side). */
+export async function metrics(jobId: number, names: string[], maxPoints: number): Promise<Series[]> {
+  const batches: string[][] = [];
+  for (let i = 0; i < names.length; i += 8) batches.push(names.slice(i, i + 8));
+  const parts = await Promise.all(
+    batches.map((b) => {
+      const q = new URLSearchParams({ max_points: String(maxPoints), names: b.join(",") });
+      return get<{ series: Series[] }>(`/api/jobs/${jobId}/metrics?${q}`);
+    }),
+  );
+  return parts.flatMap((p) => p.series);
 }
 
 export interface StreamHandlers {

@@ -69,6 +69,22 @@ def test_metric_cursor_is_the_newest_row_id(service):
     assert service.get("/api/jobs/999/metrics/cursor").status_code == 404
 
 
+def test_series_names_come_from_the_rollups(service):
+    job_id = add_job(service, "synthetic", {}, state="running")
+    assert service.get(f"/api/jobs/{job_id}/metrics/series").json() == {"names": []}
+    rows = [
+        {"job_id": job_id, "name": name, "step": k, "wall_time": 0.0, "value": 1.0}
+        for k in (1, 5000, 9000)
+        for name in ("loss", "kl", "reward/pose")
+    ]
+    insert_metrics(service.db, rows)
+    names = service.get(f"/api/jobs/{job_id}/metrics/series").json()["names"]
+    assert names == sorted(
+        m["name"] for m in service.get(f"/api/jobs/{job_id}/metric-names").json()
+    )
+    assert names == ["kl", "loss", "reward/pose"]
+
+
 def test_evaluation_records_are_read_from_the_run(service):
     job_id = add_job(service, "train", {}, state="succeeded")
     folder = service.settings.runs_dir / str(job_id) / "eval"

@@ -1,8 +1,8 @@
 // Compare runs: pick jobs (or an experiment), overlay a metric with a colour per run, and
 // tabulate where their configs differ and their final evaluations.
 import { useEffect, useState } from "preact/hooks";
-import type { EvalRecord, Experiment, Job, JobTable, MetricName } from "../api";
-import { get, metrics } from "../api";
+import type { EvalRecord, Experiment, Job, JobTable } from "../api";
+import { get, metrics, seriesNames } from "../api";
 import type { Line } from "../components/Chart";
 import { Chart } from "../components/Chart";
 import type { Series, XAxis } from "../series";
@@ -12,7 +12,7 @@ import { StateBadge } from "./Jobs";
 
 interface Run {
   job: Job;
-  names: MetricName[];
+  names: { name: string }[];
   evals: EvalRecord[];
 }
 
@@ -64,7 +64,7 @@ export function ComparePage({ query }: { query: URLSearchParams }) {
     Promise.all(
       ids.map(async (id) => ({
         job: await get<Job>(`/api/jobs/${id}`),
-        names: await get<MetricName[]>(`/api/jobs/${id}/metric-names`),
+        names: (await seriesNames(id)).map((name) => ({ name })),
         evals: await get<EvalRecord[]>(`/api/jobs/${id}/evals`),
       })),
     ).then(setRuns);

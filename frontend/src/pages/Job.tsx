@@ -3,7 +3,7 @@
 import { useEffect, useMemo, useRef, useState } from "preact/hooks";
 import YAML from "yaml";
 import type { Checkpoint, Clip, EvalRecord, Job } from "../api";
-import { blobUrl, download, follow, get, getText, metrics } from "../api";
+import { blobUrl, download, follow, get, getText, metrics, seriesNames } from "../api";
 import type { Line } from "../components/Chart";
 import { Chart } from "../components/Chart";
 import type { Series, XAxis } from "../series";
@@ -46,7 +46,7 @@ function useLiveSeries(id: number) {
     };
     (async () => {
       const { last_id } = await get<{ last_id: number }>(`/api/jobs/${id}/metrics/cursor`);
-      const series = await metrics(id, null, MAX_POINTS);
+      const series = await metrics(id, await seriesNames(id), MAX_POINTS);
       store.current = new Map(series.map((s) => [s.name, s]));
       setLoaded(true);
       bump();
