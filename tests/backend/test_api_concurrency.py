@@ -51,13 +51,17 @@ async def gather_requests(live, requests: list[tuple[str, str, dict]]) -> list[h
         return await asyncio.gather(*(client.request(m, u, **kw) for m, u, kw in requests))
 
 
-def test_sixty_reads_and_twenty_submits_at_once(live, service):
+def test_sixty_reads_twenty_submits_and_uploads_at_once(live, service):
     for i in range(10):  # something to list
         service.post("/api/jobs", {"kind": "synthetic", "config": {}, "name": f"seed-{i}"})
     reads = [("GET", "/api/jobs", {}) for _ in range(60)]
     submits = [
         ("POST", "/api/jobs", {"json": {"kind": "synthetic", "config": {}, "name": f"burst-{i}"}})
         for i in range(20)
+    ]
+    walk = motion_path("walk").read_bytes()
+    uploads = [
+        ("POST", "/api/motions", {"files": {"file": (f"up{i}.txt", walk)}}) for i in range(5)
     ]
     health: list[int] = []
     done = threading.Event()
@@ -70,17 +74,18 @@ def test_sixty_reads_and_twenty_submits_at_once(live, service):
     t = threading.Thread(target=probe)
     t.start()
     try:
-        responses = asyncio.run(gather_requests(live, reads + submits))
+        responses = asyncio.run(gather_requests(live, reads + submits + uploads))
     finally:
         done.set()
         t.join()
     assert Counter(r.status_code for r in responses[:60]) == {200: 60}
-    assert Counter(r.status_code for r in responses[60:]) == {201: 20}
+    assert Counter(r.status_code for r in responses[60:80]) == {201: 20}
+    assert Counter(r.status_code for r in responses[80:]) == {201: 5}
     assert health and set(health) == {200}
     with service.db.session() as s:
         names = s.scalars(select(Job.name).where(Job.name.startswith("burst-"))).all()
     assert Counter(names) == {f"burst-{i}": 1 for i in range(20)}
-    ids = {r.json()["id"] for r in responses[60:]}
+    ids = {r.json()["id"] for r in responses[60:80]}
     assert len(ids) == 20
 
 
