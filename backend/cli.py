@@ -6,7 +6,6 @@ import ctypes.util
 import json
 import os
 import signal
-import subprocess
 import sys
 from pathlib import Path
 
@@ -30,10 +29,22 @@ def main(argv: list[str] | None = None) -> int:
         func=cmd_migrate
     )
 
+    prune = sub.add_parser(
+        "prune", help="apply the checkpoint retention settings to every job's stored checkpoints"
+    )
+    prune.add_argument("--dry-run", action="store_true", help="say what would go, delete nothing")
+    prune.set_defaults(func=cmd_prune)
+
     token = sub.add_parser("token", help="API tokens").add_subparsers(dest="action", required=True)
     create = token.add_parser("create", help="print a new token (its last line)")
     create.add_argument("--name", required=True)
     create.set_defaults(func=cmd_token_create)
+    listing = token.add_parser("list", help="the tokens: id, name, prefix, created, last used")
+    listing.add_argument("--all", action="store_true", help="revoked ones too")
+    listing.set_defaults(func=cmd_token_list)
+    revoke = token.add_parser("revoke", help="revoke a token; the API refuses it at once")
+    revoke.add_argument("token", help="its id or the prefix `token list` shows (mlt_...)")
+    revoke.set_defaults(func=cmd_token_revoke)
 
     def client_args(p: argparse.ArgumentParser) -> None:
         p.add_argument("--url", default=os.environ.get("MIMICLAB_URL"), help="$MIMICLAB_URL")
@@ -76,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
 def _database(settings: Settings):
     from backend.db import Database
 
-    db = Database(settings.db_url)
+    db = Database.from_settings(settings)
     db.migrate()
     return db
 
@@ -85,6 +96,20 @@ def cmd_migrate(args) -> int:
     settings = Settings()
     _database(settings)
     print(f"database at head: {settings.db_url.split('@')[-1]}")
+    return 0
+
+
+def cmd_prune(args) -> int:
+    from backend.retention import Retention, prune_all
+
+    settings = Settings()
+    db = _database(settings)
+    with db.session() as s:
+        deleted, freed = prune_all(s, Retention.from_settings(settings))
+        if args.dry_run:
+            s.rollback()
+    verb = "would delete" if args.dry_run else "deleted"
+    print(f"{verb} {deleted} checkpoints ({freed / 2**20:.1f} MiB)")
     return 0
 
 
@@ -97,11 +122,34 @@ def cmd_token_create(args) -> int:
     return 0
 
 
-def cmd_worker(args) -> int:
-    from worker.__main__ import main as worker_main
+def cmd_token_list(args) -> int:
+    from backend.auth import list_tokens
 
-    worker_main([])
+    def when(at) -> str:
+        return at.strftime("%Y-%m-%d %H:%M") if at else "-"
+
+    print(f"{'id':>4}  {'name':<20} {'prefix':<12} {'created':<16}  {'last used':<16}  state")
+    for t in list_tokens(_database(Settings()), include_revoked=args.all):
+        state = f"revoked {when(t.revoked_at)}" if t.revoked_at else "active"
+        print(
+            f"{t.id:>4}  {t.name[:20]:<20} {t.prefix + '...':<12} {when(t.created_at):<16}  "
+            f"{when(t.last_used_at):<16}  {state}"
+        )
     return 0
+
+
+def cmd_token_revoke(args) -> int:
+    from backend.auth import revoke_token
+
+    token = revoke_token(_database(Settings()), args.token)
+    print(f"token {token.id} ({token.name!r}, {token.prefix}...) revoked")
+    return 0
+
+
+def cmd_worker(args) -> int:
+    # the worker depends on backend, never the reverse: become `python -m worker` (same pid,
+    # so signals and supervisors reach it as before) instead of importing it
+    os.execv(sys.executable, [sys.executable, "-m", "worker"])
 
 
 def cmd_serve(args) -> int:
@@ -109,6 +157,8 @@ def cmd_serve(args) -> int:
 
     from backend.app import create_app
     from backend.auth import count_tokens, create_token
+    from backend.ownership import SERVE_PID, mark_owner
+    from backend.serving import WorkerKeeper
 
     settings = Settings()
     if args.host:
@@ -121,18 +171,24 @@ def cmd_serve(args) -> int:
         print("no API token yet; created one (save it, it is shown only once):")
         print(f"    {token}")
         print(f"dashboard sign-in link: http://{settings.host}:{settings.port}/#token={token}")
-    worker = None
+    app = create_app(settings, db)
+    keeper = None
     if not args.no_worker:
-        worker = subprocess.Popen([sys.executable, "-m", "worker"], preexec_fn=_die_with_parent)
+        # the worker and all it starts carry this serve's identity: orphans are found by it
+        mark_owner(SERVE_PID, settings.home)
+        keeper = WorkerKeeper(settings, db, app.state.queue, preexec_fn=_die_with_parent)
+        keeper.start()
+        app.state.worker_keeper = keeper  # readiness includes the worker's
     print(f"MimicLab on http://{settings.host}:{settings.port}/ (home {settings.home})", flush=True)
     # uvicorn re-raises the SIGTERM it caught once it has shut down; with the default handler
     # that kills this process before `finally` could stop the worker.
     signal.signal(signal.SIGTERM, _exit_on_signal)
     try:
-        uvicorn.run(create_app(settings, db), host=settings.host, port=settings.port)
+        # open live streams get 5 s to end, not forever: a shutdown must not hang on them
+        uvicorn.run(app, host=settings.host, port=settings.port, timeout_graceful_shutdown=5)
     finally:
-        if worker is not None:
-            _stop(worker, settings.cancel_grace_s + 15)
+        if keeper is not None:
+            keeper.stop()
     return 0
 
 
@@ -144,17 +200,6 @@ def _die_with_parent() -> None:
     """In the worker before exec: SIGTERM it if `serve` dies without stopping it (SIGKILL)."""
     libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
     libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-
-
-def _stop(proc: subprocess.Popen, grace: float) -> None:
-    """Warm shutdown: the worker checkpoints and re-queues its running job, then exits."""
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(grace)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 # -- client ------------------------------------------------------------------------------

@@ -5,8 +5,10 @@ $MIMICLAB_HOME (default ~/.mimiclab). DATABASE_URL and BROKER_URL switch to a se
 and broker; every other knob is MIMICLAB_<NAME>.
 """
 
+import os
 from functools import lru_cache
 from pathlib import Path
+from typing import Literal
 
 from pydantic import AliasChoices, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -37,6 +39,22 @@ class Settings(BaseSettings):
     eval_clips: bool = Field(True, description="render a clip at each checkpoint of `train`")
     eval_clip_seconds: float = Field(5.0, gt=0, le=120)
     eval_clip_timeout_s: float = Field(600.0, gt=0)
+    # clip cadence and budget (worker.evalclips): each clip is a fresh process that renders
+    eval_clip_min_interval_s: float = Field(
+        600.0, ge=0, description="seconds between the starts of two clips of a job"
+    )
+    eval_clip_every: int = Field(1, ge=1, description="new checkpoints between two clips")
+    eval_clip_max: int = Field(12, ge=1, description="clips per job, the final one's included")
+    # checkpoint retention in the database (backend.retention), applied as checkpoints arrive
+    checkpoint_keep_last: int = Field(3, ge=1, description="keep a job's newest N checkpoints")
+    checkpoint_keep_every: int = Field(
+        10, ge=0, description="and every Kth checkpoint a job wrote (0: none)"
+    )
+    checkpoint_keep_best: bool = Field(True, description="and the best one by its evaluation")
+    checkpoint_best_metric: str = Field(
+        "return.mean", min_length=1, description="dotted key of the run's eval/iter_<step>.json"
+    )
+    checkpoint_best_mode: Literal["max", "min"] = "max"
     # longer than any job may run: Redis must never redeliver the message of a running job
     visibility_timeout_s: int = 30 * 24 * 3600
 
@@ -51,6 +69,24 @@ class Settings(BaseSettings):
     # may a submitted config name files of the server (a clip path)? Default: only embedded,
     # where the server is the researcher's own machine and single-user.
     allow_server_paths: bool | None = None
+
+    # load and supervision (issue 11)
+    api_max_inflight: int = Field(
+        16, ge=1, description="API requests served at once; more wait in the event loop"
+    )
+    api_queue_timeout_s: float = Field(
+        15.0, gt=0, description="a request waiting longer for its turn gets 503 + Retry-After"
+    )
+    db_pool_size: int = Field(24, ge=1, description="connections per process, and as many more")
+    sqlite_busy_timeout_s: float = Field(10.0, gt=0, description="wait for SQLite's write lock")
+    run_memory_limit_mb: int = Field(
+        default_factory=lambda: _default_run_memory_mb(),
+        ge=0,
+        description="address-space limit of one run (RLIMIT_AS); 0: none",
+    )
+    worker_restart_backoff_max_s: float = Field(
+        30.0, gt=0, description="`serve` restarts a dead worker after 1, 2, 4, ... s up to this"
+    )
 
     @property
     def server_paths_allowed(self) -> bool:
@@ -77,6 +113,12 @@ class Settings(BaseSettings):
     @property
     def broker_folder(self) -> Path:
         return self.home / "broker"
+
+
+def _default_run_memory_mb() -> int:
+    """Three quarters of the machine's memory: one run cannot take all of it."""
+    pages, size = os.sysconf("SC_PHYS_PAGES"), os.sysconf("SC_PAGE_SIZE")
+    return int(pages * size * 0.75) >> 20
 
 
 @lru_cache

@@ -4,14 +4,15 @@ import copy
 import json
 from typing import Annotated, Any
 
-from fastapi import APIRouter, HTTPException, Query, Response
+from fastapi import APIRouter, Header, HTTPException, Query, Response
 from pydantic import ValidationError
 from sqlalchemy import func, select
+from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from backend import lifecycle, references
 from backend.deps import AppSettings, DbSession, Queue, job_or_404
-from backend.models import Experiment, Job, JobEvent, utcnow
+from backend.models import Checkpoint, Clip, Experiment, Job, JobEvent, utcnow
 from backend.schemas import (
     INT32_MAX,
     JobClone,
@@ -24,6 +25,7 @@ from backend.schemas import (
     KindOut,
     Progress,
     RowId,
+    Storage,
 )
 from backend.settings import Settings
 from mimic.jobs import job_kinds
@@ -104,18 +106,59 @@ def list_kinds() -> list[KindOut]:
     ]
 
 
-@router.post("/jobs", status_code=201, responses={422: {"description": "invalid kind or config"}})
-def submit_job(body: JobSubmit, s: DbSession, settings: AppSettings, queue: Queue) -> JobOut:
+IdempotencyKey = Annotated[
+    str | None,
+    Header(
+        min_length=1,
+        max_length=200,
+        pattern=r"^[\x21-\x7e]+$",
+        description="a client's key for this submit: a repeat returns the first job (200)",
+    ),
+]
+
+
+def job_with_key(s: Session, key: str) -> Job | None:
+    return s.scalar(select(Job).where(Job.idempotency_key == key))
+
+
+@router.post(
+    "/jobs",
+    status_code=201,
+    responses={
+        200: {"description": "a repeat of an Idempotency-Key: the job it first made"},
+        422: {"description": "invalid kind or config"},
+    },
+)
+def submit_job(
+    body: JobSubmit,
+    s: DbSession,
+    settings: AppSettings,
+    queue: Queue,
+    response: Response,
+    idempotency_key: IdempotencyKey = None,
+) -> JobOut:
+    if idempotency_key is not None and (first := job_with_key(s, idempotency_key)):
+        response.status_code = 200
+        return JobOut(**job_out(first))
     config = validated_config(s, settings, body.kind, body.config)
     check_experiment(s, body.experiment_id)
-    job = lifecycle.create_job(
-        s,
-        body.kind,
-        config,
-        max_attempts=body.max_attempts or settings.max_attempts,
-        name=body.name,
-        experiment_id=body.experiment_id,
-    )
+    try:
+        job = lifecycle.create_job(
+            s,
+            body.kind,
+            config,
+            max_attempts=body.max_attempts or settings.max_attempts,
+            name=body.name,
+            experiment_id=body.experiment_id,
+            idempotency_key=idempotency_key,
+        )
+    except IntegrityError:  # the same key, submitted at the same moment: that one stands
+        s.rollback()
+        first = job_with_key(s, idempotency_key) if idempotency_key is not None else None
+        if first is None:
+            raise
+        response.status_code = 200
+        return JobOut(**job_out(first))
     enqueue(s, queue, job.id)
     return JobOut(**job_out(job))
 
@@ -145,11 +188,36 @@ def list_jobs(
     )
 
 
+def storage(s: Session, job_id: int) -> Storage:
+    ckpts, ckpt_bytes = s.execute(
+        select(func.count(Checkpoint.id), func.coalesce(func.sum(Checkpoint.size), 0)).where(
+            Checkpoint.job_id == job_id
+        )
+    ).one()
+    clip_size = Clip.size + func.coalesce(func.length(Clip.poster), 0)
+    clips, clip_bytes = s.execute(
+        select(func.count(Clip.id), func.coalesce(func.sum(clip_size), 0)).where(
+            Clip.job_id == job_id
+        )
+    ).one()
+    return Storage(
+        checkpoints=ckpts,
+        checkpoint_bytes=ckpt_bytes,
+        clips=clips,
+        clip_bytes=clip_bytes,
+        total_bytes=ckpt_bytes + clip_bytes,
+    )
+
+
 @router.get("/jobs/{job_id}")
 def get_job(job_id: RowId, s: DbSession) -> JobDetail:
     job = job_or_404(s, job_id)
     events = s.scalars(select(JobEvent).where(JobEvent.job_id == job_id).order_by(JobEvent.id))
-    return JobDetail(**job_out(job), events=[JobEventOut.model_validate(e) for e in events])
+    return JobDetail(
+        **job_out(job),
+        events=[JobEventOut.model_validate(e) for e in events],
+        storage=storage(s, job_id),
+    )
 
 
 @router.post("/jobs/{job_id}/cancel", responses={409: {"description": "already finished"}})
