@@ -1,6 +1,7 @@
 """Learning curves of training run directories as PNGs (for the README's "Learning results").
 
     .venv/bin/python docs/learning/plot.py OUT.png RUN_DIR [RUN_DIR ...] [--title T]
+        [--max-wall-s S]   (only the first S seconds of each run: compare at equal wall-clock)
 
 Each run contributes its metrics.jsonl (episode return and length, and for the humanoid
 envs the training episodes' pose error and DTW cost) against samples and wall-clock hours,
@@ -15,6 +16,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.ticker import FuncFormatter  # noqa: E402
 
 PANELS = [
     ("episode_return", "episode return (training)", "return"),
@@ -43,9 +45,15 @@ def main() -> None:
     ap.add_argument("out")
     ap.add_argument("runs", nargs="+")
     ap.add_argument("--title", default="")
+    ap.add_argument("--max-wall-s", type=float, default=None)
     args = ap.parse_args()
     runs = [Path(r) for r in args.runs]
     data = {r: (_rows(r), _evals(r)) for r in runs}
+    if args.max_wall_s is not None:
+        for r, (rows, evals) in data.items():
+            rows = [row for row in rows if row["wall_time"] <= args.max_wall_s]
+            last = rows[-1]["samples"] if rows else 0
+            data[r] = (rows, [e for e in evals if e["samples"] <= last])
     panels = [p for p in PANELS if any(p[0] in row for rows, _ in data.values() for row in rows)]
     colour = {r: f"C{i}" for i, r in enumerate(runs)}
     longest = max(r["wall_time"] for rows, _ in data.values() for r in rows) / 3600
@@ -65,6 +73,7 @@ def main() -> None:
                 axes[i, 0].plot(xs, ys, "o", ms=4, color=line.get_color())
         axes[i, 0].set_ylabel(label, fontsize=8)
         axes[i, 0].set_xlabel("samples")
+        axes[i, 0].xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1e6:g} M"))
         axes[i, 1].set_xlabel(f"wall-clock {unit} (2 shared CPU cores)")
         for ax in axes[i]:
             ax.grid(alpha=0.3)
