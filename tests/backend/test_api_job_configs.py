@@ -135,3 +135,11 @@ def test_production_mode_refuses_bare_names_of_files_and_unusable_paths(
         assert ("server file path" if production else "no motion") in err["msg"]
     assert count_jobs(service) == 0
     assert submit(service, "render", {"motion": "walk", "seconds": 1}).status_code == 201
+
+
+def test_the_repository_s_shipped_controllers_are_listed(sqlite_service):
+    listed = {p["name"]: p for p in sqlite_service.get("/api/policies").json()}
+    assert {"walk", "spinkick", "amp_walk"} <= set(listed)
+    for name in ("walk", "spinkick", "amp_walk"):
+        assert listed[name]["problem"] is None and listed[name]["reference"] == f"policy:{name}"
+        assert listed[name]["metadata"]["evaluation"]["episodes"] == 16
