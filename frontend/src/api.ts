@@ -105,6 +105,14 @@ export interface EvalRecord {
   summary: Record<string, number>;
 }
 
+/** A controller shipped in policies/ (GET /api/policies): name it as `reference` (policy:NAME). */
+export interface ShippedPolicy {
+  name: string;
+  reference: string;
+  env_id: string | null;
+  problem: string | null;
+}
+
 export interface Motion {
   name: string;
   source: string;

@@ -164,6 +164,22 @@ def test_submit_a_render_job_from_the_form_and_play_its_clip(page, served):
     shot(page, "clips")
 
 
+def test_the_form_offers_the_shipped_policies_and_evaluates_one(page, served):
+    page.goto(f"{served.url}/#/submit")
+    page.select_option("#kind", "evaluate")
+    options = page.locator("#pick-policies option")
+    expect(options.first).to_have_attribute("value", re.compile(r"^policy:"))
+    offered = set(options.evaluate_all("os => os.map(o => o.value)"))
+    assert {"policy:walk", "policy:spinkick", "policy:amp_walk"} <= offered
+    page.fill("[data-field=source] input", "policy:walk")
+    page.fill("[data-field=episodes] input", "1")
+    page.click("button[type=submit]")
+    page.wait_for_url(re.compile(r"#/jobs/\d+$"))
+    job = served.wait(int(page.url.rsplit("/", 1)[1]), {"succeeded", "failed"}, timeout=300)
+    assert job["state"] == "succeeded", job["error"]
+    assert job["config"]["source"].endswith("policies/walk.pt")  # resolved at submit
+
+
 def test_a_bad_value_gets_the_apis_error_beside_its_field(page, served):
     before = served.http.get("/api/jobs").json()["total"]
     page.goto(f"{served.url}/#/submit")

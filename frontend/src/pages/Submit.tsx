@@ -2,7 +2,7 @@
 // defaults, or pasted YAML; "clone with changes" (#/submit?clone=ID) starts from a job's config.
 import { useEffect, useMemo, useState } from "preact/hooks";
 import YAML from "yaml";
-import type { Experiment, Job, JobTable, Kind, Motion } from "../api";
+import type { Experiment, Job, JobTable, Kind, Motion, ShippedPolicy } from "../api";
 import { ApiError, get, post } from "../api";
 import type { Pickers } from "../components/SchemaForm";
 import { SchemaForm } from "../components/SchemaForm";
@@ -50,12 +50,17 @@ export function SubmitPage({ query }: { query: URLSearchParams }) {
     Promise.all([
       get<Motion[]>("/api/motions"),
       get<JobTable>("/api/dashboard/jobs?state=succeeded&limit=200"),
-    ]).then(([motions, runs]) =>
+      get<ShippedPolicy[]>("/api/policies"),
+    ]).then(([motions, runs, shipped]) =>
       setPickers({
         motions: motions.map((m) => (m.source === "uploaded" ? `upload:${m.name}` : m.name)),
-        policies: runs.items
-          .filter((j) => j.kind !== "render" && j.kind !== "synthetic")
-          .map((j) => ({ value: `job:${j.id}`, label: `#${j.id} ${j.kind} ${j.name ?? ""} ${j.motion ?? ""}`.trim() })),
+        policies: [
+          // the controllers shipped in policies/, then the stored runs
+          ...shipped.filter((p) => !p.problem).map((p) => ({ value: p.reference, label: `shipped ${p.name} (${p.env_id})` })),
+          ...runs.items
+            .filter((j) => j.kind !== "render" && j.kind !== "synthetic")
+            .map((j) => ({ value: `job:${j.id}`, label: `#${j.id} ${j.kind} ${j.name ?? ""} ${j.motion ?? ""}`.trim() })),
+        ],
       }),
     );
   }, []);
