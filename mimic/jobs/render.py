@@ -3,7 +3,7 @@
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from mimic.errors import ConfigError
-from mimic.motion.library import motion_path
+from mimic.motion.library import motion_path, validated_motion_name
 
 
 class RenderConfig(BaseModel):
@@ -20,13 +20,7 @@ class RenderConfig(BaseModel):
     @field_validator("motion")
     @classmethod
     def _motion_exists(cls, value: str) -> str:
-        try:
-            motion_path(value)
-        except FileNotFoundError as e:  # pydantic reports ValueErrors as validation errors
-            raise ValueError(str(e)) from None
-        except OSError as e:  # a name the file system cannot look up (ENAMETOOLONG)
-            raise ValueError(f"no motion file {value[:80]!r}...: {e.strerror}") from None
-        return value
+        return validated_motion_name(value)
 
 
 def run(config: RenderConfig, ctx) -> dict:

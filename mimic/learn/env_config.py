@@ -16,7 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from mimic.characters.mjcf import TIMESTEP
 from mimic.errors import field_error, prefixed
-from mimic.motion.library import motion_path
+from mimic.motion.library import validated_motion_name
 
 IMITATE_ID = "mimic/HumanoidImitate-v0"
 AMP_ID = "mimic/HumanoidAMP-v0"
@@ -122,13 +122,7 @@ class HumanoidOptions(EnvOptions):
     @field_validator("motion")
     @classmethod
     def _motion_exists(cls, value: str) -> str:
-        try:
-            motion_path(value)
-        except FileNotFoundError as e:  # pydantic reports ValueErrors as validation errors
-            raise ValueError(str(e)) from None
-        except OSError as e:  # a name the file system cannot look up (ENAMETOOLONG)
-            raise ValueError(f"no motion file {value[:80]!r}...: {e.strerror}") from None
-        return value
+        return validated_motion_name(value)
 
     @model_validator(mode="after")
     def _whole_substeps(self):

@@ -29,3 +29,15 @@ def motion_path(name_or_path: str | os.PathLike) -> Path:
         f"no motion {str(name_or_path)!r}: not a file, and not a shipped clip "
         f"({', '.join(shipped)})"
     )
+
+
+def validated_motion_name(value: str) -> str:
+    """`value` if it names a clip motion_path can find; otherwise the ValueError a pydantic
+    field validator reports as a validation error of that field."""
+    try:
+        motion_path(value)
+    except FileNotFoundError as e:
+        raise ValueError(str(e)) from None
+    except OSError as e:  # a name the file system cannot look up (ENAMETOOLONG)
+        raise ValueError(f"no motion file {value[:80]!r}...: {e.strerror}") from None
+    return value
