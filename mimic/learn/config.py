@@ -254,6 +254,24 @@ AlgoConfig = Annotated[
 ]
 
 
+class WarmStartConfig(_Strict):
+    """Start from a trained policy instead of a fresh one: its weights and observation
+    normaliser (a shipped policy file, a run directory or a training checkpoint). The value
+    function, optimisers and env states start fresh; for the first `critic_iterations` the
+    actor stays fixed while the new critic fits the policy's returns, so the first policy
+    steps do not follow the advantages of an untrained critic."""
+
+    policy: str = Field(
+        ..., max_length=4096, description="policy file, run directory or checkpoint"
+    )
+    critic_iterations: int = Field(10, ge=0, le=1_000_000)
+
+    @field_validator("policy")
+    @classmethod
+    def _exists(cls, value: str) -> str:
+        return existing_source(value)
+
+
 class TrainConfig(_Strict):
     """The `train` job: one learner on one env, written to a run directory."""
 
@@ -288,6 +306,9 @@ class TrainConfig(_Strict):
         le=10**12,
         description="stop cleanly (checkpoint + result) once this many samples are trained on",
     )
+    warm_start: WarmStartConfig | None = Field(
+        None, description="start from a trained policy (PPO-based learners)"
+    )
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     torch_threads: int = Field(1, ge=1, le=256, description="torch threads of the learner process")
 
@@ -299,6 +320,17 @@ class TrainConfig(_Strict):
                 f"AMP draws its expert transitions from an AMP env's clip; use one of "
                 f"{', '.join(AMP_ENV_IDS)}, not {self.env.id!r}",
                 self.env.id,
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _warm_start_needs_ppo(self):
+        if self.warm_start is not None and self.algo.name not in ("ppo", "amp", "gail", "gaifo"):
+            raise field_error(
+                ("warm_start",),
+                f"a warm start fits the critic under a fixed PPO actor; {self.algo.name!r} "
+                "is not PPO-based",
+                None,
             )
         return self
 

@@ -109,14 +109,9 @@ POLICY_VERSION = 1
 def load_policy(source: str | os.PathLike) -> tuple[TrainConfig, GaussianPolicy, Path]:
     """(TrainConfig, policy with its trained weights in eval mode, file path) from a run
     directory, a training checkpoint or a shipped policy file."""
-    from mimic.learn.checkpoint import CheckpointError, load_checkpoint
+    from mimic.learn.checkpoint import CheckpointError
 
-    path = resolve_source(source)
-    shipped = _read_policy_file(path)
-    if shipped is not None:
-        cfg, spec, weights = shipped
-    else:
-        cfg, spec, weights = policy_of_checkpoint(load_checkpoint(path), path)
+    cfg, spec, weights, path = read_policy(source)
     policy = spec.build()
     try:
         policy.load_state_dict(weights)
@@ -124,6 +119,18 @@ def load_policy(source: str | os.PathLike) -> tuple[TrainConfig, GaussianPolicy,
         raise CheckpointError(f"{path}: its policy does not fit this build: {e}") from None
     policy.eval()
     return cfg, policy, path
+
+
+def read_policy(source: str | os.PathLike) -> tuple[TrainConfig, PolicySpec, dict, Path]:
+    """(TrainConfig, PolicySpec, policy state_dict, file path) of a run directory, a training
+    checkpoint or a shipped policy file, without building the module."""
+    from mimic.learn.checkpoint import load_checkpoint
+
+    path = resolve_source(source)
+    shipped = _read_policy_file(path)
+    if shipped is None:
+        shipped = policy_of_checkpoint(load_checkpoint(path), path)
+    return (*shipped, path)
 
 
 def policy_of_checkpoint(state: dict[str, Any], path: Path):

@@ -75,6 +75,7 @@ class PPO:
         actor_params = [p for p in policy.parameters() if p.requires_grad]
         self.actor_opt = torch.optim.Adam(actor_params, lr=cfg.actor_lr)
         self.critic_opt = torch.optim.Adam(value.net.parameters(), lr=cfg.critic_lr)
+        self.actor_frozen = False  # a warm start's first iterations fit the critic only
 
     def update(
         self, batch: Batch, generator: torch.Generator, rewards: np.ndarray | None = None
@@ -88,7 +89,8 @@ class PPO:
         dev = device_of(self.value)
         obs = torch.as_tensor(batch.obs, device=dev)
         stats = {"value_target_mean": float(targets.mean())}
-        stats.update(self._update_actor(batch, adv, generator))
+        if not self.actor_frozen:
+            stats.update(self._update_actor(batch, adv, generator))
         stats["value_loss"] = fit_critic(
             self.value,
             self.critic_opt,

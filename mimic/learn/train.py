@@ -5,6 +5,10 @@ learner, then the observation normaliser, append one metrics row with step k, an
 `checkpoint_every` iterations (and at the end, or when asked to stop) save everything the
 next iteration depends on. Resuming from the checkpoint of iteration k continues at k+1 and,
 on CPU with a fixed seed, writes the rows an uninterrupted run would have written.
+
+A warm start (cfg.warm_start) begins a fresh run from a trained policy: its weights and
+normaliser are loaded before iteration 0, and the actor stays fixed for the first
+`critic_iterations` while the fresh critic learns that policy's values.
 """
 
 import copy
@@ -22,7 +26,7 @@ from mimic.learn.config import TrainConfig
 from mimic.learn.evaluate import evaluate_policy, write_eval_record
 from mimic.learn.learners import build_learner
 from mimic.learn.networks import ValueFunction
-from mimic.learn.policy import spec_for_run
+from mimic.learn.policy import read_policy, spec_for_run
 from mimic.learn.rollout import Sampler
 
 
@@ -131,6 +135,29 @@ class Trainer:
         self.run_dir.truncate_metrics_after(self.iteration)
         self.run_dir.resume_wall_time(float(state["wall_time"]))
 
+    def warm_start(self) -> None:
+        """Load the policy (weights and normaliser) that cfg.warm_start names; a fresh run
+        only: a resumed one has its own."""
+        from mimic.errors import ConfigError
+
+        source = self.cfg.warm_start.policy
+        try:
+            _, spec, weights, _ = read_policy(source)
+        except (CheckpointError, FileNotFoundError) as e:
+            raise ConfigError("warm_start.policy", str(e)) from None
+        if spec != self.spec:
+            theirs, ours = spec.to_dict(), self.spec.to_dict()
+            differ = ", ".join(k for k in ours if ours[k] != theirs[k])
+            raise ConfigError(
+                "warm_start.policy",
+                f"{source}: its policy differs from this run's in {differ}",
+            )
+        self.policy.load_state_dict(weights)
+        self._sync_actor()
+
+    def _ppo(self):
+        return getattr(self.learner, "ppo", self.learner)  # AMP and GAIL wrap a PPO
+
     # -- the loop ------------------------------------------------------------------------
     def step(self) -> dict[str, float]:
         """One iteration; returns its metrics row (without step/wall_time)."""
@@ -149,6 +176,9 @@ class Trainer:
         batch = self.sampler.collect(self.actor, self.iteration + 1, rate)
         torch.set_num_threads(cfg.torch_threads)
         collect_s = time.monotonic() - t0
+        warm = cfg.warm_start
+        frozen = warm is not None and self.iteration + 1 < warm.critic_iterations
+        self._ppo().actor_frozen = frozen
         metrics = self.learner.update(batch, self.generator)
         # after the update, as DeepMimic does: the update sees the normaliser the samples
         # were drawn with (a changed one would shift every old action's log-probability)
@@ -170,6 +200,8 @@ class Trainer:
         row.update({f"reward/{k}": v for k, v in batch.reward_terms.items()})
         row.update({f"episode_{k}": v for k, v in batch.episode_metrics.items()})
         row.update(metrics)
+        if warm is not None:
+            row["actor_frozen"] = float(frozen)
         return row
 
     def _sync_actor(self) -> None:
@@ -232,6 +264,8 @@ def train(
         latest = run_dir.latest_checkpoint()
         if latest is not None:
             trainer.restore(latest)
+        elif cfg.warm_start is not None:
+            trainer.warm_start()
         stopped_by = budget_spent(cfg, trainer.samples, run_dir)  # a resumed, finished run
         while not stopped_by and trainer.iteration + 1 < cfg.iterations:
             row = trainer.step()
