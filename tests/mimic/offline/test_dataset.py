@@ -103,3 +103,22 @@ def test_bands_are_checked_by_the_config():
         DatasetConfig(behaviour="x", cost_band=(3, 1))
     with pytest.raises(ValueError, match="empty list"):
         DatasetConfig(behaviour=[])
+
+
+def test_shipped_policy_files_are_behaviour_policies_with_their_sidecar_iteration(
+    behaviour_run, tmp_path
+):
+    from mimic.learn.checkpoint import load_checkpoint, save_checkpoint
+    from mimic.learn.shipped import export_policy
+
+    ckpts = sorted(behaviour_run.checkpoints.glob("ckpt_*.pt"))
+    trained = tmp_path / "ckpt.pt"  # as a training run writes it: with samples and wall time
+    save_checkpoint(trained, {**load_checkpoint(ckpts[1]), "samples": 1, "wall_time": 1.0})
+    shipped = export_policy(trained, tmp_path / "mid.pt", eval_episodes=0)
+    assert shipped["iterations"] == 21  # the checkpoint of iteration 20
+    cfg = DatasetConfig(behaviour=[str(ckpts[0]), str(tmp_path / "mid.pt")], transitions=50,
+                        eval_episodes=1, horizon=1.0, iterations=(15, 25))  # fmt: skip
+    dataset, records = build_dataset(cfg)
+    assert [r["iteration"] for r in records] == [20]  # iteration 10 is outside the band
+    assert records[0]["checkpoint"] == str(tmp_path / "mid.pt")
+    assert dataset.num_transitions >= 50
