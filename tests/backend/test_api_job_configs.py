@@ -115,6 +115,24 @@ def test_shipped_policies_are_listed_and_named_by_reference(service, policies):
     assert count_jobs(service) == 3
 
 
+def test_a_train_job_warm_starts_from_a_shipped_policy(service, policies):
+    config = {**TRAIN, "warm_start": {"policy": "policy:walk", "critic_iterations": 5}}
+    r = submit(service, "train", config)
+    assert r.status_code == 201, r.text
+    assert r.json()["config"]["warm_start"]["policy"] == str((policies / "walk.pt").resolve())
+    r = submit(service, "train", {**TRAIN, "warm_start": {"policy": "policy:nosuch"}})
+    assert r.status_code == 422
+    (err,) = r.json()["detail"]
+    assert err["loc"] == ["body", "config", "warm_start", "policy"]
+    assert err["msg"].startswith("no shipped policy 'nosuch'")
+    r = submit(service, "train", {**TRAIN, "algo": {"name": "trpo"},
+                                  "warm_start": {"policy": "policy:walk"}})  # fmt: skip
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == [
+        "body", "config", "warm_start"
+    ]  # fmt: skip
+    assert count_jobs(service) == 1
+
+
 def test_production_mode_refuses_bare_names_of_files_and_unusable_paths(
     service, tmp_path, monkeypatch
 ):
