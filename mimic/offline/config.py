@@ -31,8 +31,9 @@ class DatasetConfig(_Strict):
     transitions from the checkpoints inside the bands, to a target size."""
 
     behaviour: str | list[str] = Field(
-        description="the behaviour policies: a train run directory (all its checkpoints), a list "
-        "of checkpoint files, or job:ID of a train job (the API turns it into that list)"
+        description="the behaviour policies: a train run directory (all its checkpoints), a "
+        "checkpoint or shipped policy file, a list of those, or job:ID of a train job (the API "
+        "turns it into that job's checkpoint files)"
     )
     iterations: tuple[int, int] | None = Field(
         None, description="keep checkpoints whose training iteration is in [first, last]"

@@ -119,23 +119,19 @@ class OfflineDataset:
 
 
 def behaviour_checkpoints(source: str | list[str]) -> list[Path]:
-    """Checkpoint files of a train run directory, or the given list (in step order)."""
+    """The checkpoint files of a train run directory or of a checkpoint / policy file, or of
+    each item of a list of those (a run's in step order)."""
     if isinstance(source, list):
-        paths = [Path(p) for p in source]
-    else:
-        path = Path(source)
-        if path.is_file():
-            paths = [path]
-        elif path.is_dir():
-            paths = sorted(RunDir(path).checkpoints.glob("ckpt_*.pt"))
-            if not paths:
-                raise ValueError(f"behaviour: {path} holds no checkpoints/ckpt_*.pt")
-        else:
-            raise ValueError(f"behaviour: {path} is neither a run directory nor a checkpoint")
-    missing = [str(p) for p in paths if not p.is_file()]
-    if missing:
-        raise ValueError(f"behaviour: no such checkpoint file(s): {', '.join(missing)}")
-    return paths
+        return [p for item in source for p in behaviour_checkpoints(item)]
+    path = Path(source)
+    if path.is_file():
+        return [path]
+    if path.is_dir():
+        paths = sorted(RunDir(path).checkpoints.glob("ckpt_*.pt"))
+        if not paths:
+            raise ValueError(f"behaviour: {path} holds no checkpoints/ckpt_*.pt")
+        return paths
+    raise ValueError(f"behaviour: no such run directory or checkpoint file: {path}")
 
 
 def training_iteration(path: Path) -> int:

@@ -122,3 +122,10 @@ def test_shipped_policy_files_are_behaviour_policies_with_their_sidecar_iteratio
     assert [r["iteration"] for r in records] == [20]  # iteration 10 is outside the band
     assert records[0]["checkpoint"] == str(tmp_path / "mid.pt")
     assert dataset.num_transitions >= 50
+    # a run directory and a file in one list: all the run's checkpoints, then the file
+    mixed = cfg.model_copy(update={"behaviour": [str(behaviour_run.path), str(tmp_path / "mid.pt")],
+                                   "iterations": None})  # fmt: skip
+    _, records = build_dataset(mixed)
+    assert [r["iteration"] for r in records] == [10, 20, 30, 20]
+    with pytest.raises(ValueError, match="no such run directory or checkpoint file: .*nope"):
+        build_dataset(cfg.model_copy(update={"behaviour": [str(tmp_path / "nope")]}))
