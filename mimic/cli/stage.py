@@ -18,40 +18,13 @@ def add_stage_command(group: argparse._SubParsersAction, name: str, kind: str, h
 
 
 def run_stage(kind: str, args: argparse.Namespace) -> int:
-    from pydantic import ValidationError
     from tqdm import tqdm
 
-    from mimic.cli import CommandError
-    from mimic.cli.train import apply_overrides, load_config_file
+    from mimic.cli.train import prepare_run
     from mimic.jobs.context import EXIT_OK, EXIT_STOPPED
-    from mimic.jobs.kinds import get_kind
-    from mimic.jobs.rundir import RunDir
     from mimic.jobs.runner import run_job
 
-    if bool(args.out) == bool(args.resume):
-        raise CommandError("give exactly one of --out DIR (new run) or --resume DIR")
-    if args.resume:
-        run_dir = RunDir(args.resume)
-        if not run_dir.job_file.exists():
-            raise CommandError(f"{args.resume}: no job.yaml, not a run directory")
-        found, doc = run_dir.read_job()
-        if found != kind:
-            raise CommandError(f"{args.resume}: a {found!r} job, not a {kind!r} one")
-        if args.config:
-            raise CommandError("--resume takes its config from the run; use --set to change it")
-    else:
-        if not args.config:
-            raise CommandError("a CONFIG.yaml is needed for a new run")
-        run_dir = RunDir(args.out)
-        if run_dir.job_file.exists():
-            raise CommandError(f"{args.out} already holds a run; use --resume {args.out}")
-        doc = load_config_file(args.config)
-    doc = apply_overrides(doc, args.set)
-    try:
-        cfg = get_kind(kind).config_model.model_validate(doc)
-    except ValidationError as e:
-        raise CommandError(f"invalid {kind} config:\n{e}") from None
-    run_dir.write_job(kind, cfg.model_dump(mode="json"))
+    run_dir, _ = prepare_run(kind, args)
     bar = tqdm(unit="step", file=sys.stderr, disable=args.quiet)
 
     def on_step(step: int, row: dict[str, float]) -> None:

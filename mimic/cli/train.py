@@ -62,12 +62,14 @@ def load_config_file(path: str) -> dict[str, Any]:
     return doc
 
 
-def _train(args: argparse.Namespace) -> int:
+def prepare_run(kind: str, args: argparse.Namespace):
+    """(RunDir, validated config) for `--out DIR CONFIG` (a new run) or `--resume DIR`, with
+    `--set` applied; job.yaml written. Shared by `mimic train` and the offline stages."""
     from pydantic import ValidationError
 
     from mimic.cli import CommandError
+    from mimic.jobs.kinds import get_kind
     from mimic.jobs.rundir import RunDir
-    from mimic.learn.config import TrainConfig
 
     if bool(args.out) == bool(args.resume):
         raise CommandError("give exactly one of --out DIR (new run) or --resume DIR")
@@ -75,9 +77,9 @@ def _train(args: argparse.Namespace) -> int:
         run_dir = RunDir(args.resume)
         if not run_dir.job_file.exists():
             raise CommandError(f"{args.resume}: no job.yaml, not a run directory")
-        kind, doc = run_dir.read_job()
-        if kind != "train":
-            raise CommandError(f"{args.resume}: a {kind!r} job, not a training run")
+        found, doc = run_dir.read_job()
+        if found != kind:
+            raise CommandError(f"{args.resume}: a {found!r} job, not a {kind!r} one")
         if args.config:
             raise CommandError("--resume takes its config from the run; use --set to change it")
     else:
@@ -89,10 +91,15 @@ def _train(args: argparse.Namespace) -> int:
         doc = load_config_file(args.config)
     doc = apply_overrides(doc, args.set)
     try:
-        cfg = TrainConfig.model_validate(doc)
+        cfg = get_kind(kind).config_model.model_validate(doc)
     except ValidationError as e:
-        raise CommandError(f"invalid training config:\n{e}") from None
-    run_dir.write_job("train", cfg.model_dump(mode="json"))
+        raise CommandError(f"invalid {kind} config:\n{e}") from None
+    run_dir.write_job(kind, cfg.model_dump(mode="json"))
+    return run_dir, cfg
+
+
+def _train(args: argparse.Namespace) -> int:
+    run_dir, cfg = prepare_run("train", args)
     return run_training(cfg, run_dir, quiet=args.quiet)
 
 

@@ -85,12 +85,17 @@ def test_bad_input_is_refused_with_the_reason(tmp_path, capsys):
     assert "not a loadable MimicLab checkpoint" in capsys.readouterr().err
 
 
-def test_existing_run_directory_is_not_overwritten(tmp_path):
+def test_existing_run_directory_is_not_overwritten(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["train", SMOKE_BC, "--out", str(out), "--quiet"]) == 0
     before = (out / "metrics.jsonl").read_text()
     assert main(["train", SMOKE_BC, "--out", str(out), "--quiet"]) == 2
     assert (out / "metrics.jsonl").read_text() == before
+    capsys.readouterr()
+    assert main(["dynamics", "fit", "--resume", str(out)]) == 2  # a train run, not a stage's
+    assert "a 'train' job, not a 'dynamics' one" in capsys.readouterr().err
+    assert main(["train", "--resume", str(out), SMOKE_BC]) == 2
+    assert "--resume takes its config from the run" in capsys.readouterr().err
 
 
 def test_config_schemas_import_without_torch_or_mujoco():
