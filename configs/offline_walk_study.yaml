@@ -1,8 +1,12 @@
 # Offline imitation, small walk study (issue 10): BC on D1/D2/D3-like datasets against MILO
 # with the RFF and the neural discriminator, all on 2 cores in about 30 minutes (quiet machine).
-# Behaviour policies: the checkpoints of a short DeepMimic walk run, made first with
+# Behaviour policies, from poor to the best there is: the checkpoints of a short DeepMimic walk
+# run and of a run that continues the shipped walk controller, made first with
 #   mimic train configs/deepmimic_walk.yaml --out out/offline/behaviour_walk \
-#     --set max_wall_time_s=2700 --set checkpoint_every=12 --set eval_every=0
+#     --set max_wall_time_s=900 --set checkpoint_every=12 --set eval_every=0 --set eval_episodes=0
+#   mimic train configs/deepmimic_walk.yaml --out out/offline/behaviour_walk_warm \
+#     --set warm_start.policy=policies/walk.pt --set max_wall_time_s=2400 \
+#     --set checkpoint_every=50 --set eval_every=0 --set eval_episodes=0
 # then: mimic milo study configs/offline_walk_study.yaml --out out/offline/walk_study
 # Smaller than the thesis (docs/offline/README.md) to fit the budget: 5 s horizon (thesis
 # 10 s), 8 k transitions (1 M), an ensemble of 4 × 256 units trained 40 epochs (4 × 512,
@@ -11,7 +15,7 @@ stages:
   - name: d1
     kind: dataset
     config: &dataset
-      behaviour: out/offline/behaviour_walk
+      behaviour: [out/offline/behaviour_walk, out/offline/behaviour_walk_warm]
       transitions: 8000
       eval_episodes: 4
       horizon: 5.0
