@@ -15,23 +15,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_eval)
 
 
-def _eval(args: argparse.Namespace) -> int:
+def load_for_cli(source: str):
+    """(TrainConfig, policy, path) of a run directory, checkpoint or shipped policy file, for
+    a one-process command (one torch thread); a bad source is a one-line error."""
     import torch
 
     from mimic.cli import CommandError
     from mimic.learn.checkpoint import CheckpointError
-    from mimic.learn.evaluate import evaluate_policy
     from mimic.learn.policy import load_policy
+
+    torch.set_num_threads(1)
+    try:
+        return load_policy(source)
+    except (FileNotFoundError, CheckpointError) as e:
+        raise CommandError(str(e)) from None
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from mimic.cli import CommandError
+    from mimic.learn.evaluate import evaluate_policy
 
     if args.episodes < 1:
         raise CommandError(f"--episodes must be at least 1, got {args.episodes}")
     if args.video and not args.video.endswith(".mp4"):
         raise CommandError(f"--video must name an .mp4 file, got {args.video!r}")
-    torch.set_num_threads(1)
-    try:
-        cfg, policy, path = load_policy(args.source)
-    except (FileNotFoundError, CheckpointError) as e:
-        raise CommandError(str(e)) from None
+    cfg, policy, path = load_for_cli(args.source)
     record = evaluate_policy(
         policy,
         cfg.env.id,

@@ -16,12 +16,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _play(args: argparse.Namespace) -> int:
-    import torch
-
     from mimic.cli import CommandError
-    from mimic.learn.checkpoint import CheckpointError
+    from mimic.cli.evaluate import load_for_cli
     from mimic.learn.evaluate import play_policy
-    from mimic.learn.policy import load_policy
 
     if not args.out.endswith(".mp4"):
         raise CommandError(f"-o must name an .mp4 file, got {args.out!r}")
@@ -29,11 +26,7 @@ def _play(args: argparse.Namespace) -> int:
         raise CommandError(f"--seconds must be in (0, 600], got {args.seconds}")
     if min(args.size) < 16 or max(args.size) > 4096:
         raise CommandError(f"--size must be within 16..4096 pixels, got {args.size}")
-    torch.set_num_threads(1)
-    try:
-        cfg, policy, path = load_policy(args.source)
-    except (FileNotFoundError, CheckpointError) as e:
-        raise CommandError(str(e)) from None
+    cfg, policy, path = load_for_cli(args.source)
     record = play_policy(
         policy, cfg.env.id, cfg.env.kwargs.for_evaluation(), args.out, args.seconds, args.seed,
         cfg.env.action_scaling, not args.no_ghost, tuple(args.size),
