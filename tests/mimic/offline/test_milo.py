@@ -1,14 +1,17 @@
 """MILO runs inside SimEnv: it logs the model and real-env metrics, resumes, and lowers the
-cost it is given."""
+cost it is given: the bonus (λ = 1) and the discriminator's IPM cost (λ = 0)."""
 
 import numpy as np
 import torch
 
+from mimic.envs.observation import NUM_BODIES
 from mimic.jobs.context import JobContext
 from mimic.jobs.rundir import RunDir
 from mimic.offline.config import MiloConfig
 from mimic.offline.dataset import OfflineDataset
+from mimic.offline.discriminators import TransitionFeatures
 from mimic.offline.dynamics import Ensemble
+from mimic.offline.expert_set import expert_transitions
 from mimic.offline.stages import run_milo_job
 
 SMALL = {"hidden": [32], "value_hidden": [32], "init_std": 0.3, "learn_std": True}
@@ -73,3 +76,67 @@ def test_a_tiny_run_lowers_its_cost(dataset_run, tmp_path):
     run_milo_job(cfg, JobContext(run))
     cost = [r["cost_mean"] for r in run.read_metrics()]
     assert np.mean(cost[-2:]) < 0.92 * np.mean(cost[:2]) and cost[-1] < cost[0], cost
+
+
+def velocity_setting_ensemble(data: OfflineDataset, centre: np.ndarray, seed: int,
+                              gain: float = 2.0, k: int = 4, amp: float = 0.8):  # fmt: skip
+    """Two identical members (bonus 0) whose s' keeps the pose of s and whose body velocities
+    are set by the first k action numbers alone, in the features' units (s − μ)/σ:
+
+        norm(s')_v = norm(centre)_v + G·(a − a*)_{:k},   G = gain·N(0, 1/k),  a*_{:k} ~ U[−amp, amp]
+
+    With `centre` the expert's mean next state, a = a* gives every transition the expert's
+    mean velocities: the expert's (s, s') are as near as this model gets, by the action alone,
+    one step at a time (no accumulation, no falls)."""
+    t = data.transitions()
+    obs_dim, act_dim = t["obs"].shape[1], t["actions"].shape[1]
+    feats = TransitionFeatures(t["obs"])
+    mu, sd = torch.as_tensor(feats.mean), torch.as_tensor(feats.std)
+    g = torch.Generator().manual_seed(seed)
+    a_star = torch.zeros(act_dim)
+    a_star[:k] = amp * (2 * torch.rand(k, generator=g) - 1)
+    vel = torch.arange(obs_dim - 6 * NUM_BODIES, obs_dim)  # the bodies' vel, angvel: last
+    ens = Ensemble(obs_dim, act_dim, [4], 2)
+    ens.set_statistics(t["obs"], t["actions"], t["next_obs"])
+    with torch.no_grad():
+        ens.mean_s.copy_(mu)  # the model's state input is norm(s)
+        ens.std_s.copy_(sd)
+        ens.mean_d.zero_()  # Δs = σ·ŷ
+        ens.std_d.copy_(sd)
+        ens.mean_a.copy_(a_star)  # its action input is a − a*
+        ens.std_a.fill_(1.0)
+        G = gain * torch.randn(len(vel), k, generator=g) / k**0.5
+        for m in ens.members:
+            m.out.weight.zero_()
+            m.out.bias.zero_()
+            m.out.weight[vel, vel] = -1.0  # ŷ_v = −norm(s)_v + norm(centre)_v + G(a − a*)
+            m.out.bias[vel] = (torch.as_tensor(centre) - mu)[vel] / sd[vel]
+            m.out.weight[vel, obs_dim : obs_dim + k] = G
+    return ens
+
+
+def test_a_tiny_run_lowers_its_ipm_cost(dataset_run, tmp_path):
+    """λ = 0: the discriminator's cost alone. Where the actions set s' and the expert's mean
+    velocities are reachable, MILO's NPG steps on −f_k (the RFF witness refitted every
+    iteration) move the policy towards the expert: MMD² between its transitions and the
+    expert's (E_π f_k − E_e f_k, the IPM of the witness) falls to well under half in 8
+    iterations, and the IPM return Σ −f_k rises. (Measured when this was written: 0.31 → 0.06;
+    with the reward's sign flipped it rose to 0.66, with a zero cost (λ = 1, no bonus) it
+    stayed near 0.25.)"""
+    data = OfflineDataset.load(dataset_run.latest_checkpoint())
+    cfg = _config(str(dataset_run.latest_checkpoint()), str(tmp_path / "ens.pt"), penalty=0.0,
+                  iterations=8, samples_per_iter=1024, eval_every=100,
+                  policy={**SMALL, "hidden": [8]},
+                  algo={"name": "npg", "max_kl": 0.5, "gamma": 0.5, "lam": 0.9})  # fmt: skip
+    expert = expert_transitions(data.env, cfg.expert.trajectories, 1.0, cfg.seed + 17)  # Milo's
+    ens = velocity_setting_ensemble(data, expert["next_obs"].mean(0), seed=0)
+    ens.save(tmp_path / "ens.pt", {"env": data.env})
+    run = RunDir(tmp_path / "milo")
+    run_milo_job(cfg, JobContext(run))
+    rows = run.read_metrics()
+    mmd2, ipm_return = ([r[k] for r in rows] for k in ("mmd2", "ipm_return"))
+    kw = data.env["kwargs"]
+    full = round(kw["horizon"] * kw["control_hz"])  # no model episode ends early
+    assert all(r["bonus_mean"] == 0 and r["model_episode_length"] == full for r in rows)
+    assert np.mean(mmd2[-2:]) < 0.4 * np.mean(mmd2[:2]) and mmd2[-1] < mmd2[0], mmd2
+    assert np.mean(ipm_return[-2:]) > np.mean(ipm_return[:2]), ipm_return
