@@ -41,15 +41,23 @@ def main(study: Path, out: Path) -> dict:
 
     behaviour = _eval(study / "d1", "behaviour") if datasets else None
     if behaviour:
-        recs = behaviour["checkpoints"]
-        it = [r["iteration"] for r in recs]
+        # one series per source: a run directory's checkpoints, or a policy file
+        sources: dict[str, list] = {}
+        for r in behaviour["checkpoints"]:
+            path = Path(r["checkpoint"])
+            name = path.parent.parent.name if path.parent.name == "checkpoints" else path.name
+            sources.setdefault(name, []).append(r)
         fig, ax = plt.subplots(1, 2, figsize=(10, 3.5))
         for a, key, label in ((ax[0], "dtw_cost", "DTW cost"), (ax[1], "length", "length")):
-            mean = [r[key]["mean"] for r in recs]
-            std = [r[key]["std"] for r in recs]
-            a.errorbar(it, mean, yerr=std, fmt="o-", ms=3, capsize=2)
-            a.set_xlabel("training iteration of the checkpoint")
+            for name, recs in sources.items():
+                it = [r["iteration"] for r in recs]
+                mean = [r[key]["mean"] for r in recs]
+                std = [r[key]["std"] for r in recs]
+                a.errorbar(it, mean, yerr=std, fmt="o-", ms=3, capsize=2, label=name)
+            a.set_xlabel("training iteration of the checkpoint (in its run)")
             a.set_ylabel(f"mean {label}")
+        if len(sources) > 1:
+            ax[0].legend(fontsize=8)
         fig.suptitle("Behaviour checkpoints (thesis Fig. 6.3)")
         fig.tight_layout()
         fig.savefig(out / "behaviour.png", dpi=110)
