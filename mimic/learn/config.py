@@ -23,6 +23,7 @@ from pydantic import (
     BaseModel,
     ConfigDict,
     Field,
+    ValidationInfo,
     field_validator,
     model_validator,
 )
@@ -43,6 +44,11 @@ Hidden = Annotated[
 
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid")
+
+
+# validation context of a config read back from a checkpoint or policy file (STORED_CONFIG)
+STORED = "stored"
+STORED_CONFIG = {STORED: True}
 
 
 def existing_source(value: str) -> str:
@@ -268,7 +274,9 @@ class WarmStartConfig(_Strict):
 
     @field_validator("policy")
     @classmethod
-    def _exists(cls, value: str) -> str:
+    def _exists(cls, value: str, info: ValidationInfo) -> str:
+        if (info.context or {}).get(STORED):
+            return value  # the run that started from it is over; the file may be elsewhere now
         return existing_source(value)
 
 

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from mimic.learn.config import PolicyConfig, TrainConfig
+from mimic.learn.config import STORED_CONFIG, PolicyConfig, TrainConfig
 from mimic.learn.env_factory import ActionScaling, make_env, space_dims
 from mimic.learn.networks import GaussianPolicy
 from mimic.learn.normaliser import RunningNormaliser
@@ -139,7 +139,7 @@ def policy_of_checkpoint(state: dict[str, Any], path: Path):
 
     if state.get("kind") != "train" or "policy" not in state.get("networks", {}):
         raise CheckpointError(f"{path}: a checkpoint without a trained policy")
-    cfg = TrainConfig.model_validate(state["config"])
+    cfg = TrainConfig.model_validate(state["config"], context=STORED_CONFIG)
     spec, _ = spec_for_run(cfg)
     return cfg, spec, state["networks"]["policy"]
 
@@ -164,7 +164,7 @@ def _read_policy_file(path: Path):
             f"{POLICY_VERSION}"
         )
     try:
-        cfg = TrainConfig.model_validate(json.loads(doc["config"]))
+        cfg = TrainConfig.model_validate(json.loads(doc["config"]), context=STORED_CONFIG)
         spec = PolicySpec.from_dict(doc["spec"])
         return cfg, spec, doc["state_dict"]
     except (KeyError, ValueError) as e:

@@ -22,7 +22,7 @@ import torch
 
 from mimic.jobs.rundir import RunDir
 from mimic.learn.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from mimic.learn.config import TrainConfig
+from mimic.learn.config import STORED_CONFIG, TrainConfig
 from mimic.learn.evaluate import evaluate_policy, write_eval_record
 from mimic.learn.learners import build_learner
 from mimic.learn.networks import ValueFunction
@@ -106,7 +106,7 @@ class Trainer:
         state = load_checkpoint(path)
         if state.get("kind") != "train":
             raise CheckpointError(f"{path}: not a training checkpoint")
-        saved = TrainConfig.model_validate(state["config"])
+        saved = TrainConfig.model_validate(state["config"], context=STORED_CONFIG)
         # the samples do not depend on how the slots are spread over worker processes
         spread = {"num_workers": 0}
         saved.rollout = saved.rollout.model_copy(update=spread)

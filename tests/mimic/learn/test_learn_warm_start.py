@@ -99,3 +99,20 @@ def test_a_missing_policy_and_a_non_ppo_learner_are_refused_at_validation(tmp_pa
         TrainConfig.model_validate(trpo)
     assert err.value.errors()[0]["loc"] == ("warm_start",)
     assert "'trpo' is not PPO-based" in str(err.value)
+
+
+def test_its_checkpoints_and_exports_load_once_the_source_is_gone(tmp_path):
+    import shutil
+
+    from mimic.learn.shipped import export_policy
+
+    train(TrainConfig.model_validate(_cfg(seed=1)), RunDir(tmp_path / "source"))
+    warm = {"policy": str(tmp_path / "source"), "critic_iterations": 1}
+    train(TrainConfig.model_validate(_cfg(seed=2, warm_start=warm)), RunDir(tmp_path / "warm"))
+    export_policy(tmp_path / "warm", tmp_path / "warm.pt", eval_episodes=0)
+    shutil.rmtree(tmp_path / "source")  # e.g. a shipped file replaced, a run directory lost
+    for source in (tmp_path / "warm", tmp_path / "warm.pt"):
+        cfg, _, _ = load_policy(source)
+        assert cfg.warm_start.policy == str(tmp_path / "source")  # where it came from
+    with pytest.raises(ValidationError):  # a new run still needs the file
+        TrainConfig.model_validate(_cfg(warm_start=warm))
