@@ -23,6 +23,8 @@ export interface ObjectField {
   path: string[];
   title: string;
   description?: string;
+  /** may be null (pydantic's `X | None`): left out of the config while untouched */
+  optional: boolean;
   fields: Field[];
 }
 
@@ -125,7 +127,7 @@ function field(root: Schema, name: string, raw: Schema, path: string[], required
   }
   const t = s.type === "object" || (!s.type && s.properties) ? "object" : null;
   if (t && s.properties) {
-    return { kind: "object", path, title: title(name, raw), description: s.description, fields: objectFields(root, s, path) };
+    return { kind: "object", path, title: title(name, raw), description: s.description, optional: nullable, fields: objectFields(root, s, path) };
   }
   const type = scalarType(s);
   return {
@@ -211,6 +213,15 @@ function parse(f: ScalarField, raw: string | boolean): unknown {
   return text;
 }
 
+/** Every scalar below shows its default (or nothing): the user has not filled the object in. */
+function untouched(fields: Field[], values: FormValues): boolean {
+  return fields.every((f) => {
+    if (f.kind === "scalar") return (values[key(f.path)] ?? show(f.type, f.default)) === show(f.type, f.default);
+    if (f.kind === "object") return untouched(f.fields, values);
+    return untouched(f.options.flatMap((o) => o.fields), values);
+  });
+}
+
 /** The config the form describes; empty fields are left out (their defaults apply). */
 export function toConfig(fields: Field[], values: FormValues): Record<string, unknown> {
   const out: Record<string, unknown> = {};
@@ -220,6 +231,7 @@ export function toConfig(fields: Field[], values: FormValues): Record<string, un
       const v = parse(f, values[key(f.path)] ?? "");
       if (v !== undefined) out[name] = v;
     } else if (f.kind === "object") {
+      if (f.optional && untouched(f.fields, values)) continue; // e.g. no warm start
       out[name] = toConfig(f.fields, values);
     } else {
       const chosen = String(values[key(f.path)] ?? f.options[0]?.value);

@@ -119,3 +119,35 @@ describe("a union without a discriminator mapping", () => {
     expect(toConfig([env], values)).toEqual({ env: { id: "mimic/HumanoidImitate-v0", motion: "walk" } });
   });
 });
+
+describe("an optional section (X | None, as train's warm_start)", () => {
+  const schema = {
+    type: "object",
+    properties: {
+      iterations: { type: "integer", default: 100 },
+      warm_start: { anyOf: [{ $ref: "#/$defs/WarmStart" }, { type: "null" }], default: null },
+    },
+    $defs: {
+      WarmStart: {
+        type: "object",
+        required: ["policy"],
+        properties: { policy: { type: "string" }, critic_iterations: { type: "integer", default: 10 } },
+      },
+    },
+  };
+  const fields = buildFields(schema);
+
+  it("stays out of the config while untouched, a clone of a run without it included", () => {
+    expect(toConfig(fields, toValues(fields))).toEqual({ iterations: 100 });
+    expect(toConfig(fields, toValues(fields, { iterations: 5, warm_start: null }))).toEqual({ iterations: 5 });
+  });
+
+  it("goes in once any of its fields is filled in", () => {
+    const values = toValues(fields);
+    values["warm_start.policy"] = "policy:walk";
+    expect(toConfig(fields, values)).toEqual({ iterations: 100, warm_start: { policy: "policy:walk", critic_iterations: 10 } });
+    const only = toValues(fields);
+    only["warm_start.critic_iterations"] = "3"; // the API then says the policy is missing
+    expect(toConfig(fields, only)).toEqual({ iterations: 100, warm_start: { critic_iterations: 3 } });
+  });
+});

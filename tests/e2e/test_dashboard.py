@@ -180,6 +180,31 @@ def test_the_form_offers_the_shipped_policies_and_evaluates_one(page, served):
     assert job["config"]["source"].endswith("policies/walk.pt")  # resolved at submit
 
 
+def test_a_train_job_from_the_form_with_and_without_a_warm_start(page, served):
+    """The form's optional warm-start section stays out of the config until it is filled in;
+    filled in, its policy:NAME is resolved at submit and checked by the run."""
+    page.goto(f"{served.url}/#/submit")
+    page.select_option("#kind", "train")
+    page.fill("[data-field=iterations] input", "1")
+    page.fill("[data-field='rollout.samples_per_iter'] input", "64")
+    page.fill("[data-field=eval_episodes] input", "0")
+    page.click("button[type=submit]")
+    page.wait_for_url(re.compile(r"#/jobs/\d+$"))
+    plain = served.wait(int(page.url.rsplit("/", 1)[1]), {"succeeded", "failed"}, timeout=300)
+    assert plain["state"] == "succeeded", plain["error"]
+    assert plain["config"]["warm_start"] is None
+    page.goto(f"{served.url}/#/submit")
+    page.select_option("#kind", "train")
+    page.fill("[data-field=iterations] input", "1")
+    page.fill("[data-field='warm_start.policy'] input", "policy:walk")
+    page.click("button[type=submit]")
+    page.wait_for_url(re.compile(r"#/jobs/\d+$"))
+    warm = served.wait(int(page.url.rsplit("/", 1)[1]), {"succeeded", "failed"}, timeout=300)
+    assert warm["config"]["warm_start"]["policy"].endswith("policies/walk.pt")
+    # the walk policy does not fit the form's default env (InvertedPendulum): the run says so
+    assert warm["state"] == "failed" and "warm_start.policy" in warm["error"], warm["error"]
+
+
 def test_a_bad_value_gets_the_apis_error_beside_its_field(page, served):
     before = served.http.get("/api/jobs").json()["total"]
     page.goto(f"{served.url}/#/submit")
