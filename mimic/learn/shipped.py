@@ -9,8 +9,13 @@
 * OUT.json — what the service lists (GET /api/policies) without importing torch:
   {"format", "version", "name", "env": {"id", "kwargs", "action_scaling"}, "obs_dim",
   "act_dim", "policy": the policy config, "seed", "iterations", "samples", "wall_time_s",
-  "source", "file_bytes", "sha256", "evaluation": {"episodes", "seed", "return", "length",
-  "terminated", "pose_error", "dtw_cost": {mean, std, min, max}} or null, "config"}.
+  "source", "file_bytes", "sha256", "lineage", "samples_total", "wall_time_total_s",
+  "evaluation": {"episodes", "seed", "return", "length", "terminated", "pose_error",
+  "dtw_cost": {mean, std, min, max}} or null, "config"}.
+
+`lineage` lists the policies a warm-started run began from, oldest first, each with its
+source, samples and wall-clock (and sha256 for a shipped file); `samples_total` and
+`wall_time_total_s` add theirs to the run's own.
 """
 
 import hashlib
@@ -22,7 +27,7 @@ from typing import Any
 import torch
 
 from mimic.atomic import save_atomic, write_atomic
-from mimic.learn.checkpoint import load_checkpoint
+from mimic.learn.checkpoint import CheckpointError, load_checkpoint
 from mimic.learn.evaluate import evaluate_policy
 from mimic.learn.policy import (
     POLICY_FORMAT,
@@ -31,6 +36,29 @@ from mimic.learn.policy import (
     policy_of_checkpoint,
     resolve_source,
 )
+
+
+def lineage_of(path: Path) -> list[dict[str, Any]]:
+    """The lineage of a run that warm-starts from `path` (a shipped policy file or a training
+    checkpoint): that policy's own lineage, then the policy itself."""
+    sidecar = path.with_suffix(".json")
+    try:
+        state = load_checkpoint(path)
+    except CheckpointError:  # a shipped policy file
+        raw = path.read_bytes()
+        me = {"source": str(path), "sha256": hashlib.sha256(raw).hexdigest()}
+        if not sidecar.is_file():
+            return [me]
+        doc = json.loads(sidecar.read_text())
+        me.update({k: doc[k] for k in ("iterations", "samples", "wall_time_s") if k in doc})
+        return [*doc.get("lineage", []), me]
+    me = {
+        "source": str(path),
+        "iterations": int(state["iteration"]) + 1,
+        "samples": int(state["samples"]),
+        "wall_time_s": round(float(state["wall_time"]), 1),
+    }
+    return [*state.get("lineage", []), me]
 
 
 def export_policy(
@@ -66,6 +94,7 @@ def export_policy(
         evaluation = {"episodes": eval_episodes, "seed": eval_seed}
         evaluation.update({k: v for k, v in record.items() if isinstance(v, dict)})
     raw = out.read_bytes()
+    lineage = state.get("lineage", [])
     policy_cfg = cfg.policy.model_dump(mode="json")
     sidecar = {
         "format": POLICY_FORMAT,
@@ -82,6 +111,11 @@ def export_policy(
         "source": str(path),
         "file_bytes": len(raw),
         "sha256": hashlib.sha256(raw).hexdigest(),
+        "lineage": lineage,
+        "samples_total": int(state["samples"]) + sum(a.get("samples", 0) for a in lineage),
+        "wall_time_total_s": round(
+            float(state["wall_time"]) + sum(a.get("wall_time_s", 0.0) for a in lineage), 1
+        ),
         "evaluation": evaluation,
         "config": cfg.model_dump(mode="json"),
     }

@@ -67,6 +67,7 @@ class Trainer:
         self.learner = build_learner(cfg, self.policy, self.value)
         self.iteration = -1  # last finished iteration
         self.samples = 0
+        self.lineage: list[dict[str, Any]] = []  # the policies a warm start began from
         self.sampler: Sampler | None = None
         if self.learner.needs_rollouts:
             self.sampler = Sampler(
@@ -92,6 +93,7 @@ class Trainer:
             "learner": self.learner.extra_state(),
             "rng": {"torch": torch.get_rng_state(), "generator": self.generator.get_state()},
             "envs": self.sampler.states() if self.sampler else [],
+            "lineage": self.lineage,
         }
         path = self.run_dir.checkpoint_path(self.iteration)
         save_checkpoint(path, payload)
@@ -132,6 +134,7 @@ class Trainer:
             self.sampler.restore(state["envs"])
         self.iteration = int(state["iteration"])
         self.samples = int(state["samples"])
+        self.lineage = state.get("lineage", [])
         self.run_dir.truncate_metrics_after(self.iteration)
         self.run_dir.resume_wall_time(float(state["wall_time"]))
 
@@ -139,10 +142,11 @@ class Trainer:
         """Load the policy (weights and normaliser) that cfg.warm_start names; a fresh run
         only: a resumed one has its own."""
         from mimic.errors import ConfigError
+        from mimic.learn.shipped import lineage_of
 
         source = self.cfg.warm_start.policy
         try:
-            _, spec, weights, _ = read_policy(source)
+            _, spec, weights, path = read_policy(source)
         except (CheckpointError, FileNotFoundError) as e:
             raise ConfigError("warm_start.policy", str(e)) from None
         if spec != self.spec:
@@ -154,6 +158,7 @@ class Trainer:
             )
         self.policy.load_state_dict(weights)
         self._sync_actor()
+        self.lineage = lineage_of(path)
 
     def _ppo(self):
         return getattr(self.learner, "ppo", self.learner)  # AMP and GAIL wrap a PPO

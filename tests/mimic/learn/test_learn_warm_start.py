@@ -116,3 +116,33 @@ def test_its_checkpoints_and_exports_load_once_the_source_is_gone(tmp_path):
         assert cfg.warm_start.policy == str(tmp_path / "source")  # where it came from
     with pytest.raises(ValidationError):  # a new run still needs the file
         TrainConfig.model_validate(_cfg(warm_start=warm))
+
+
+def test_the_lineage_and_totals_follow_the_policy_from_run_to_run(tmp_path):
+    import hashlib
+
+    from mimic.learn.shipped import export_policy
+
+    train(TrainConfig.model_validate(_cfg(seed=1)), RunDir(tmp_path / "a"))
+    first = export_policy(tmp_path / "a", tmp_path / "a.pt", eval_episodes=0)
+    assert first["lineage"] == [] and first["samples_total"] == first["samples"]
+    warm = {"policy": str(tmp_path / "a.pt"), "critic_iterations": 1}
+    train(TrainConfig.model_validate(_cfg(seed=2, warm_start=warm)), RunDir(tmp_path / "b"))
+    # b is resumed once: its lineage travels in its checkpoints
+    longer = _cfg(seed=2, warm_start=warm, iterations=4)
+    train(TrainConfig.model_validate(longer), RunDir(tmp_path / "b"))
+    second = export_policy(tmp_path / "b", tmp_path / "b.pt", eval_episodes=0)
+    (parent,) = second["lineage"]
+    assert parent["source"] == str(tmp_path / "a.pt")
+    assert parent["sha256"] == hashlib.sha256((tmp_path / "a.pt").read_bytes()).hexdigest()
+    assert parent["samples"] == first["samples"] and parent["iterations"] == 3
+    assert second["samples_total"] == second["samples"] + first["samples"]
+    assert second["wall_time_total_s"] >= second["wall_time_s"] + first["wall_time_s"] - 0.2
+    # from a checkpoint of b: b's ancestors, then b itself
+    ckpt = RunDir(tmp_path / "b").latest_checkpoint()
+    third_cfg = _cfg(seed=3, warm_start={"policy": str(ckpt), "critic_iterations": 0}, iterations=1)
+    train(TrainConfig.model_validate(third_cfg), RunDir(tmp_path / "c"))
+    third = export_policy(tmp_path / "c", tmp_path / "c.pt", eval_episodes=0)
+    assert [a["source"] for a in third["lineage"]] == [str(tmp_path / "a.pt"), str(ckpt)]
+    assert third["lineage"][1]["samples"] == second["samples"]
+    assert third["samples_total"] == third["samples"] + second["samples_total"]
