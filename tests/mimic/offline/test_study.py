@@ -12,7 +12,8 @@ CONFIGS = Path(__file__).parents[3] / "configs"
 
 
 @pytest.mark.parametrize(
-    "name", ["offline_walk_study.yaml", "offline_spinkick_study.yaml", "offline_spinkick_small.yaml"]
+    "name",
+    ["offline_walk_study.yaml", "offline_spinkick_study.yaml", "offline_spinkick_small.yaml"],
 )
 def test_shipped_studies_validate(name):
     stages = check_study(yaml.safe_load((CONFIGS / name).read_text()))
