@@ -38,27 +38,33 @@ from mimic.learn.policy import (
 )
 
 
-def lineage_of(path: Path) -> list[dict[str, Any]]:
-    """The lineage of a run that warm-starts from `path` (a shipped policy file or a training
-    checkpoint): that policy's own lineage, then the policy itself."""
-    sidecar = path.with_suffix(".json")
+def provenance(path: Path) -> dict[str, Any]:
+    """What a training checkpoint or a shipped policy file (with its sidecar) records of its
+    training: source, and where recorded iterations, samples, wall_time_s (a shipped file
+    also its sha256); `lineage`, the policies its run began from."""
     try:
         state = load_checkpoint(path)
     except CheckpointError:  # a shipped policy file
-        raw = path.read_bytes()
-        me = {"source": str(path), "sha256": hashlib.sha256(raw).hexdigest()}
-        if not sidecar.is_file():
-            return [me]
-        doc = json.loads(sidecar.read_text())
+        me = {"source": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+        sidecar = path.with_suffix(".json")
+        doc = json.loads(sidecar.read_text()) if sidecar.is_file() else {}
         me.update({k: doc[k] for k in ("iterations", "samples", "wall_time_s") if k in doc})
-        return [*doc.get("lineage", []), me]
-    me = {
-        "source": str(path),
-        "iterations": int(state["iteration"]) + 1,
-        "samples": int(state["samples"]),
-        "wall_time_s": round(float(state["wall_time"]), 1),
-    }
-    return [*state.get("lineage", []), me]
+        return {**me, "lineage": doc.get("lineage", [])}
+    me: dict[str, Any] = {"source": str(path)}
+    if "iteration" in state:
+        me["iterations"] = int(state["iteration"]) + 1
+    if "samples" in state:
+        me["samples"] = int(state["samples"])
+    if "wall_time" in state:
+        me["wall_time_s"] = round(float(state["wall_time"]), 1)
+    return {**me, "lineage": state.get("lineage", [])}
+
+
+def lineage_of(path: Path) -> list[dict[str, Any]]:
+    """The lineage of a run that warm-starts from `path`: that policy's own lineage, then the
+    policy itself."""
+    me = provenance(path)
+    return [*me.pop("lineage"), me]
 
 
 def export_policy(

@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from mimic.jobs.rundir import RunDir
-from mimic.learn.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from mimic.learn.checkpoint import load_checkpoint, save_checkpoint
 from mimic.learn.env_factory import ActionScaling, make_env
 from mimic.offline.config import DatasetConfig
 
@@ -135,15 +135,11 @@ def behaviour_checkpoints(source: str | list[str]) -> list[Path]:
 
 
 def training_iteration(path: Path) -> int:
-    """The iteration a behaviour policy was trained to: a training checkpoint's own; a shipped
-    policy file's from its JSON sidecar (mimic/learn/shipped.py), -1 without one."""
-    try:
-        return int(load_checkpoint(path).get("iteration", -1))
-    except CheckpointError:  # a shipped policy file (load_policy says if it is neither)
-        sidecar = path.with_suffix(".json")
-        if not sidecar.is_file():
-            return -1
-        return int(json.loads(sidecar.read_text()).get("iterations", 0)) - 1
+    """The iteration a behaviour policy was trained to (a shipped policy file's from its
+    sidecar), -1 where neither records one."""
+    from mimic.learn.shipped import provenance
+
+    return int(provenance(path).get("iterations", 0)) - 1
 
 
 @torch.no_grad()
