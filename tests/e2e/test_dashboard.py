@@ -164,6 +164,19 @@ def test_submit_a_render_job_from_the_form_and_play_its_clip(page, served):
     shot(page, "clips")
 
 
+def submit_form(page: Page, served, fields: dict[str, str], kind: str | None = None) -> dict:
+    """Fill the Submit form's fields (by config path; on a fresh form of `kind` if given),
+    submit, and wait for the job to end; the job."""
+    if kind:
+        page.goto(f"{served.url}/#/submit")
+        page.select_option("#kind", kind)
+    for path, value in fields.items():
+        page.fill(f"[data-field='{path}'] input", value)
+    page.click("button[type=submit]")
+    page.wait_for_url(re.compile(r"#/jobs/\d+$"))
+    return served.wait(int(page.url.rsplit("/", 1)[1]), {"succeeded", "failed"}, timeout=300)
+
+
 def test_the_form_offers_the_shipped_policies_and_evaluates_one(page, served):
     page.goto(f"{served.url}/#/submit")
     page.select_option("#kind", "evaluate")
@@ -171,11 +184,7 @@ def test_the_form_offers_the_shipped_policies_and_evaluates_one(page, served):
     expect(options.first).to_have_attribute("value", re.compile(r"^policy:"))
     offered = set(options.evaluate_all("os => os.map(o => o.value)"))
     assert {"policy:walk", "policy:spinkick", "policy:amp_walk"} <= offered
-    page.fill("[data-field=source] input", "policy:walk")
-    page.fill("[data-field=episodes] input", "1")
-    page.click("button[type=submit]")
-    page.wait_for_url(re.compile(r"#/jobs/\d+$"))
-    job = served.wait(int(page.url.rsplit("/", 1)[1]), {"succeeded", "failed"}, timeout=300)
+    job = submit_form(page, served, {"source": "policy:walk", "episodes": "1"})
     assert job["state"] == "succeeded", job["error"]
     assert job["config"]["source"].endswith("policies/walk.pt")  # resolved at submit
 
@@ -183,23 +192,17 @@ def test_the_form_offers_the_shipped_policies_and_evaluates_one(page, served):
 def test_a_train_job_from_the_form_with_and_without_a_warm_start(page, served):
     """The form's optional warm-start section stays out of the config until it is filled in;
     filled in, its policy:NAME is resolved at submit and checked by the run."""
-    page.goto(f"{served.url}/#/submit")
-    page.select_option("#kind", "train")
-    page.fill("[data-field=iterations] input", "1")
-    page.fill("[data-field='rollout.samples_per_iter'] input", "64")
-    page.fill("[data-field=eval_episodes] input", "0")
-    page.click("button[type=submit]")
-    page.wait_for_url(re.compile(r"#/jobs/\d+$"))
-    plain = served.wait(int(page.url.rsplit("/", 1)[1]), {"succeeded", "failed"}, timeout=300)
+    plain = submit_form(
+        page,
+        served,
+        {"iterations": "1", "rollout.samples_per_iter": "64", "eval_episodes": "0"},
+        kind="train",
+    )
     assert plain["state"] == "succeeded", plain["error"]
     assert plain["config"]["warm_start"] is None
-    page.goto(f"{served.url}/#/submit")
-    page.select_option("#kind", "train")
-    page.fill("[data-field=iterations] input", "1")
-    page.fill("[data-field='warm_start.policy'] input", "policy:walk")
-    page.click("button[type=submit]")
-    page.wait_for_url(re.compile(r"#/jobs/\d+$"))
-    warm = served.wait(int(page.url.rsplit("/", 1)[1]), {"succeeded", "failed"}, timeout=300)
+    warm = submit_form(
+        page, served, {"iterations": "1", "warm_start.policy": "policy:walk"}, "train"
+    )
     assert warm["config"]["warm_start"]["policy"].endswith("policies/walk.pt")
     # the walk policy does not fit the form's default env (InvertedPendulum): the run says so
     assert warm["state"] == "failed" and "warm_start.policy" in warm["error"], warm["error"]
