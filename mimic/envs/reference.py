@@ -56,12 +56,17 @@ class ReferenceTrack:
         i = self._index(k)
         return self._pose[i], self._vel[i]
 
+    # Each reader takes the index first: _index may replace the chunk, and an expression
+    # such as self._rows[self._index(k)] would read the attribute before that, from the old one.
+
     def state(self, k: int) -> CharacterState:
-        return self._states.take(self._index(k))
+        i = self._index(k)
+        return self._states.take(i)
 
     def row(self, k: int) -> np.ndarray:
         """Step k's numbers in step_kernel's reference-row layout."""
-        return self._rows[self._index(k)]
+        i = self._index(k)
+        return self._rows[i]
 
     def cycle(self, k: int) -> int:
         """Completed cycles of a wrap clip at step k (0 for acyclic clips)."""
