@@ -35,8 +35,8 @@ def reference_action(env) -> np.ndarray:
     return np.clip((physical - amap.mean) / amap.half_range, -1.0, 1.0)
 
 
-def track(clip: str, episodes: int, horizon: float, seed: int) -> dict[str, float]:
-    env = gym.make("mimic/HumanoidImitate-v0", motion=clip, horizon=horizon)
+def track(clip: str, episodes: int, horizon: float, seed: int, **env_options) -> dict[str, float]:
+    env = gym.make("mimic/HumanoidImitate-v0", motion=clip, horizon=horizon, **env_options)
     times, falls, errors, costs = [], [], [], []
     for ep in range(episodes):
         env.reset(seed=seed + ep)

@@ -33,6 +33,9 @@ algo:
 policy:
   hidden: [1024, 512]
   value_hidden: [1024, 512]
+  # DeepMimic's fixed std 0.05 and output-layer init 0.01, in its normalised action units
+  # (σ = π per exp-map component, 2·range per hinge): 0.025 / 0.05 per dimension of the box
+  std_units: deepmimic
   init_std: 0.05
   learn_std: false
   init_output_scale: 0.01

@@ -17,6 +17,7 @@ term only. Revolute joints are limited hinges. Bodies carry Bullet's explicit in
 (capsules by their bounding box, as Bullet computes them).
 """
 
+import math
 import xml.etree.ElementTree as ET
 
 from mimic.characters.skeleton import Skeleton
@@ -28,6 +29,28 @@ FRICTION = 0.9 * 0.9
 # implicit joint damping, is stable at the 1/240 s step of pybullet's port (8 per 30 Hz action).
 TIMESTEP = 1.0 / 240.0
 HINGE_AXES = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}
+# Contact softness of every geom: MuJoCo's solref (time constant s, damping ratio) and the first
+# three numbers of solimp (d0, dwidth, width m). mimic/envs/README.md ("Contact") gives the
+# settings measured (bench/contact.py) and why these.
+CONTACT_SOLREF = (0.02, 1.0)
+CONTACT_SOLIMP = (0.9, 0.95, 0.001)
+
+
+def contact_params(name: str, value, size: int, timestep: float) -> tuple[float, ...]:
+    """A solref (size 2) or solimp (size 3) checked; ValueError naming `name` otherwise."""
+    try:
+        v = tuple(float(x) for x in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {size} numbers, got {value!r}") from None
+    if len(v) != size or not all(math.isfinite(x) and x > 0 for x in v):
+        raise ValueError(f"{name} must be {size} positive finite numbers, got {list(v)}")
+    if size == 2 and v[0] < 2 * timestep:  # MuJoCo would silently raise it to 2·timestep
+        raise ValueError(
+            f"{name}: time constant {v[0]:g} s is below 2 × the physics step ({2 * timestep:g} s)"
+        )
+    if size == 3 and not v[0] <= v[1] < 1.0:
+        raise ValueError(f"{name}: impedances must satisfy d0 <= dwidth < 1, got {list(v[:2])}")
+    return v
 
 
 def _fmt(values) -> str:
@@ -90,7 +113,14 @@ def build_mjcf(skeleton: Skeleton, timestep: float = TIMESTEP) -> str:
     )
 
     default = ET.SubElement(root, "default")
-    ET.SubElement(default, "geom", friction=f"{FRICTION:.9g} 0.005 0.0001", condim="3")
+    ET.SubElement(
+        default,
+        "geom",
+        friction=f"{FRICTION:.9g} 0.005 0.0001",
+        condim="3",
+        solref=_fmt(CONTACT_SOLREF),
+        solimp=_fmt((*CONTACT_SOLIMP, 0.5, 2)),  # MuJoCo's default midpoint and power
+    )
 
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(

@@ -8,9 +8,9 @@ each, the fall bodies' contact sensors (of the state that step started from) are
 per-step numbers of the character come from the compiled kernels of step_kernel.py.
 
 Reference: the clip at t0 + k/control_hz (reference.py), turned by the episode's origin
-heading and moved by a root offset: at reset by the lift that resolves ground penetration,
-and at every cycle wrap of a cyclic clip its x, z are re-synced to the simulated root
-(docs/deepmimic-reference.md §5).
+heading and moved by a root offset: at every cycle wrap of a cyclic clip its x, z are
+re-synced to the simulated root (docs/deepmimic-reference.md §5). The lift that resolves
+ground penetration at reset moves the character only.
 """
 
 import math
@@ -24,7 +24,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
-from mimic.characters.mjcf import TIMESTEP
+from mimic.characters.mjcf import CONTACT_SOLIMP, CONTACT_SOLREF, TIMESTEP, contact_params
 from mimic.envs import step_kernel, termination
 from mimic.envs.action import ActionMap
 from mimic.envs.amp_features import POSE_BLOCK, TRANSITION_SIZE, VEL_BLOCK
@@ -85,6 +85,8 @@ class HumanoidEnv(gym.Env, EzPickle):
         render_height: int = 480,
         render_ghost: bool = False,
         pose_termination: float | None = None,
+        contact_solref: Iterable[float] = CONTACT_SOLREF,
+        contact_solimp: Iterable[float] = CONTACT_SOLIMP,
     ):
         EzPickle.__init__(
             self,
@@ -101,6 +103,8 @@ class HumanoidEnv(gym.Env, EzPickle):
             render_height=render_height,
             render_ghost=render_ghost,
             pose_termination=pose_termination,
+            contact_solref=contact_solref,
+            contact_solimp=contact_solimp,
         )
         self.motion: Motion = load_motion(motion_path(motion))
         self.horizon = _positive("horizon", horizon)
@@ -143,8 +147,11 @@ class HumanoidEnv(gym.Env, EzPickle):
         self.character = built.character
         sk = self.character.skeleton
         self.model = self.character.model
-        self.data = mujoco.MjData(self.model)
         m = self.model
+        # every geom the same: MuJoCo mixes a contact's two geoms' values (docs: solmix)
+        m.geom_solref[:] = contact_params("contact_solref", contact_solref, 2, self.timestep)
+        m.geom_solimp[:, :3] = contact_params("contact_solimp", contact_solimp, 3, self.timestep)
+        self.data = mujoco.MjData(m)
         self._ground = built.ground_geom
         self._clearance = termination.GroundClearance(
             m, np.array([g for g in range(m.ngeom) if g != self._ground])
@@ -158,6 +165,8 @@ class HumanoidEnv(gym.Env, EzPickle):
         self._smap = StateMap(self.character)
         self._actions = ActionMap(sk)
         self.action_space = self._actions.space
+        # DeepMimic's normalised action = box action × these (mimic/envs/action.py)
+        self.deepmimic_action_units = self._actions.spec_units.copy()
         low, high = observation_bounds(self.phase_input)
         goal_low, goal_high = self.goal_bounds
         self.observation_space = spaces.Box(
@@ -218,12 +227,14 @@ class HumanoidEnv(gym.Env, EzPickle):
         d.ctrl[:] = d.qpos[self._actuator_qpos]  # hold the start pose until the first action
         mujoco.mj_kinematics(m, d)
         low = self._clearance.lowest(d)
-        if low < 0.0:
+        if low < 0.0 and not self.kinematic:  # a kinematic replay is the clip, as it is
             d.qpos[2] += termination.LIFT_CLEARANCE - low  # MuJoCo z is up
         mujoco.mj_forward(m, d)
         self._sim.read(d)
-        # A lifted character takes the reference root with it (DeepMimic's SyncKinCharRoot).
-        self._offset = self._sim.root_pos - ref_pose[:3] if low < 0.0 else np.zeros(3)
+        # The lift is the character's alone: the reference keeps the clip's heights, as
+        # DeepMimic measures end-effector heights from the kinematic origin and drops the
+        # lift from the root at the first cycle wrap (SyncKinCharNewCycle).
+        self._offset = np.zeros(3)
 
         self._k = 0
         self._cycle = self._ref.cycle(0)

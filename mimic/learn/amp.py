@@ -10,8 +10,9 @@ least-squares discriminator over 226-D transition features φ(s_t, s_{t-1}).
 
 Agent features come from the env's info["amp_obs"]; expert features are drawn from the clip
 (one per agent step) by the env's ExpertTransitions. Both go through fixed-size replay
-buffers. The discriminator and the style reward are this learner's alone: the env's reward is
-the task reward r_task.
+buffers. Each iteration updates D on them first and then rewards the batch with the new D.
+The discriminator and the style reward are this learner's alone: the env's reward is the task
+reward r_task.
 """
 
 import json
@@ -80,14 +81,17 @@ class AMP(AdversarialCheckpoint):
         expert = torch.as_tensor(self.expert.sample(len(batch), self.expert_rng))
         dev = device_of(self.disc)
         self.disc.in_norm.update(torch.cat([expert, agent]).to(dev))
+        # The discriminator learns from this batch first; the style reward the policy is
+        # trained on is the updated one's (DeepMimic's amp_agent.py: _update_disc, then PPO).
+        self.expert_buffer.add(expert, generator)
+        self.agent_buffer.add(agent, generator)
+        disc_stats = self.update_discriminator(len(batch), generator)
         with torch.no_grad():
             logits = self.disc(agent.to(dev))
             r_style = style_reward(logits, cfg.style_reward_scale).cpu().numpy()
         rewards = (1 - cfg.task_reward_lerp) * r_style + cfg.task_reward_lerp * batch.rewards
         stats = self.ppo.update(batch, generator, rewards=rewards)
-        self.expert_buffer.add(expert, generator)
-        self.agent_buffer.add(agent, generator)
-        stats.update(self.update_discriminator(len(batch), generator))
+        stats.update(disc_stats)
         stats["style_reward_mean"] = float(r_style.mean())
         stats["learned_episode_return"] = batch.mean_episode_sum(rewards)
         stats["task_reward_mean"] = float(batch.rewards.mean())

@@ -66,10 +66,16 @@ class PolicyConfig(_Strict):
     hidden: Hidden = Field([1024, 512], description="actor hidden layer sizes")
     value_hidden: Hidden = Field([1024, 512], description="critic hidden sizes")
     activation: Literal["relu", "tanh"] = "relu"
-    init_std: float = Field(0.05, gt=0, le=100, description="action std in normalised action units")
-    learn_std: bool = Field(False, description="DeepMimic keeps the std fixed at 0.05")
+    init_std: float = Field(0.05, gt=0, le=100, description="action std, in `std_units`")
+    learn_std: bool = Field(False, description="DeepMimic keeps the std fixed")
     init_output_scale: float = Field(
-        0.01, gt=0, le=100, description="policy mean layer initialised U[-s, s] (DeepMimic: 0.01)"
+        0.01, gt=0, le=100, description="policy mean layer initialised U[-s, s], in `std_units`"
+    )
+    std_units: Literal["policy", "deepmimic"] = Field(
+        "policy",
+        description="units of init_std and init_output_scale: the policy's normalised action "
+        "box, or DeepMimic's normalised action units of a humanoid env (σ = π per exp-map "
+        "component, 2·range per hinge), converted per dimension from the env's own units",
     )
     obs_norm_samples: int = Field(
         1_000_000,

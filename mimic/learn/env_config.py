@@ -12,9 +12,17 @@ import math
 import os
 from typing import Annotated, Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
-from mimic.characters.mjcf import TIMESTEP
+from mimic.characters.mjcf import CONTACT_SOLIMP, CONTACT_SOLREF, TIMESTEP, contact_params
 from mimic.errors import field_error, prefixed
 from mimic.motion.library import validated_motion_name
 
@@ -110,6 +118,14 @@ class HumanoidOptions(EnvOptions):
     pose_termination: float | None = Field(
         None, gt=0, le=100, description="end the episode once a step's pose error exceeds this"
     )
+    contact_solref: tuple[float, float] = Field(
+        CONTACT_SOLREF,
+        description="MuJoCo solref of every contact: time constant (s, at least 2 × timestep) "
+        "and damping ratio",
+    )
+    contact_solimp: tuple[float, float, float] = Field(
+        CONTACT_SOLIMP, description="MuJoCo solimp of every contact: d0, dwidth (< 1), width (m)"
+    )
 
     # settings a recipe may change to shape training (shorter episodes, early termination);
     # evaluation runs with the env's defaults for them, so a policy passes by imitating
@@ -123,6 +139,12 @@ class HumanoidOptions(EnvOptions):
     @classmethod
     def _motion_exists(cls, value: str) -> str:
         return validated_motion_name(value)
+
+    @field_validator("contact_solref", "contact_solimp")
+    @classmethod
+    def _contact(cls, value: tuple[float, ...], info: ValidationInfo) -> tuple[float, ...]:
+        timestep = info.data.get("timestep", TIMESTEP)
+        return contact_params(info.field_name, value, len(value), timestep)
 
     @model_validator(mode="after")
     def _whole_substeps(self):

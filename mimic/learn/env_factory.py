@@ -69,6 +69,13 @@ class ActionScaling:
         return self.mid + self.half * np.clip(a, self.policy_low, self.policy_high)
 
 
+def deepmimic_action_units(env: gym.Env) -> np.ndarray | None:
+    """Per action dimension, DeepMimic's normalised action per unit of the env's (its humanoid
+    envs publish them: mimic/envs/action.py); None for an env without them."""
+    units = getattr(env.unwrapped, "deepmimic_action_units", None)
+    return None if units is None else np.asarray(units, dtype=np.float64)
+
+
 def space_dims(env: gym.Env) -> tuple[int, int]:
     obs_space, act_space = env.observation_space, env.action_space
     if not isinstance(obs_space, gym.spaces.Box) or len(obs_space.shape) != 1:

@@ -87,6 +87,7 @@ def sample_layout(
         "next_obs": ((n, t, obs_dim), "float32"),
         "terminated": ((n, t), "bool"),
         "episode_end": ((n, t), "bool"),
+        "dropped": ((n, t), "bool"),  # steps of an episode the env flagged invalid
     }
     layout.update({f"extra/{k}": ((n, t, d), "float32") for k, d in extras.items()})
     return layout
@@ -130,6 +131,7 @@ class SlotGroup:
         self.rngs = [np.random.default_rng([seed, i]) for i in range(lo, hi)]
         self.ep_return = [0.0] * (hi - lo)
         self.ep_length = [0] * (hi - lo)
+        self.ep_first = [0] * (hi - lo)  # column of this iteration where the episode began
         for j in range(hi - lo):
             self._reset(j, seed=_env_seed([seed, lo + j]))
         try:
@@ -166,7 +168,10 @@ class SlotGroup:
             "metrics": [{} for _ in range(n)],
             "term_sums": [{} for _ in range(n)],
             "term_counts": [{} for _ in range(n)],
+            "invalid": [0] * n,
         }
+        a["dropped"][lo : self.hi] = False
+        self.ep_first = [0] * n
         std = policy.log_std.exp().numpy().astype(np.float64)
         dim = len(std)
         log_norm = -np.log(std).sum() - 0.5 * dim * math.log(2 * math.pi)
@@ -220,11 +225,16 @@ class SlotGroup:
         if not ended:
             a["obs_now"][i] = next_obs
             return False
-        summary["returns"][j].append(self.ep_return[j])
-        summary["lengths"][j].append(self.ep_length[j])
-        for k in EPISODE_METRICS:
-            if k in info:
-                summary["metrics"][j].setdefault(k, []).append(float(info[k]))
+        if info.get("valid", True):
+            summary["returns"][j].append(self.ep_return[j])
+            summary["lengths"][j].append(self.ep_length[j])
+            for k in EPISODE_METRICS:
+                if k in info:
+                    summary["metrics"][j].setdefault(k, []).append(float(info[k]))
+        else:  # a diverged simulation: its steps are left out, as DeepMimic drops the path
+            a["dropped"][i, self.ep_first[j] : t + 1] = True
+            summary["invalid"][j] += 1
+        self.ep_first[j] = t + 1
         self._reset(j)
         return True
 

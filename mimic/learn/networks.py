@@ -1,6 +1,6 @@
 """Gaussian MLP policy, MLP value function and discriminator (DeepMimic: 1024-512 ReLU)."""
 
-import math
+from collections.abc import Sequence
 
 import torch
 from torch import nn
@@ -24,6 +24,13 @@ def mlp(sizes: list[int], activation: str = "relu") -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def _per_dimension(value: float | Sequence[float], size: int) -> torch.Tensor:
+    out = torch.as_tensor(value, dtype=torch.float32).expand(size).clone()
+    if not bool((out > 0).all()):
+        raise ValueError(f"expected positive values per action dimension, got {value}")
+    return out
+
+
 def device_of(module: nn.Module) -> torch.device:
     return next(module.parameters()).device
 
@@ -36,7 +43,8 @@ def weight_l2(module: nn.Module) -> torch.Tensor:
 
 class GaussianPolicy(nn.Module):
     """π(a|s) = N(μ(norm(s)), diag σ²) in normalised action units; σ is a parameter that
-    is trained only when `learn_std` (DeepMimic keeps it fixed)."""
+    is trained only when `learn_std` (DeepMimic keeps it fixed). `init_std` and
+    `init_output_scale` are one number for every action dimension or one per dimension."""
 
     def __init__(
         self,
@@ -44,19 +52,20 @@ class GaussianPolicy(nn.Module):
         act_dim: int,
         hidden: list[int],
         activation: str = "relu",
-        init_std: float = 0.05,
+        init_std: float | Sequence[float] = 0.05,
         learn_std: bool = False,
-        init_output_scale: float = 0.01,
+        init_output_scale: float | Sequence[float] = 0.01,
         obs_norm: RunningNormaliser | None = None,
     ):
         super().__init__()
         self.obs_norm = obs_norm or RunningNormaliser(obs_dim)
         self.mean_net = mlp([obs_dim, *hidden, act_dim], activation)
         out = self.mean_net[-1]
-        nn.init.uniform_(out.weight, -init_output_scale, init_output_scale)
-        self.log_std = nn.Parameter(
-            torch.full((act_dim,), math.log(init_std)), requires_grad=learn_std
-        )
+        scale = _per_dimension(init_output_scale, act_dim)
+        with torch.no_grad():  # row i of the mean layer drawn from U[-s_i, s_i]
+            out.weight.uniform_(-1.0, 1.0).mul_(scale[:, None])
+        log_std = _per_dimension(init_std, act_dim).log()
+        self.log_std = nn.Parameter(log_std, requires_grad=learn_std)
         # the action box in the policy's units, for the bound loss
         self.register_buffer("action_low", torch.full((act_dim,), -1.0))
         self.register_buffer("action_high", torch.full((act_dim,), 1.0))

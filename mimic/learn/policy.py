@@ -20,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from mimic.errors import ConfigError
 from mimic.learn.config import STORED_CONFIG, PolicyConfig, TrainConfig
-from mimic.learn.env_factory import ActionScaling, make_env, space_dims
+from mimic.learn.env_factory import ActionScaling, deepmimic_action_units, make_env, space_dims
 from mimic.learn.networks import GaussianPolicy
 from mimic.learn.normaliser import RunningNormaliser
 
@@ -34,9 +35,9 @@ class PolicySpec:
     act_dim: int
     hidden: tuple[int, ...]
     activation: str
-    init_std: float
+    init_std: float | tuple[float, ...]  # one for all action dimensions, or one per dimension
     learn_std: bool
-    init_output_scale: float
+    init_output_scale: float | tuple[float, ...]
     obs_norm_std_floor: float
     obs_norm_samples: int
     action_low: tuple[float, ...]
@@ -44,16 +45,32 @@ class PolicySpec:
 
     @classmethod
     def from_config(
-        cls, p: PolicyConfig, obs_dim: int, act_dim: int, scaling: ActionScaling
+        cls,
+        p: PolicyConfig,
+        obs_dim: int,
+        act_dim: int,
+        scaling: ActionScaling,
+        deepmimic_units: np.ndarray | None = None,
     ) -> "PolicySpec":
+        """`deepmimic_units`: the env's DeepMimic action units per dimension (DeepMimic's
+        normalised action = policy action × units), for `std_units: deepmimic`."""
+        std, out_scale = p.init_std, p.init_output_scale
+        if p.std_units == "deepmimic":
+            if deepmimic_units is None:
+                raise ConfigError(
+                    "policy.std_units", "'deepmimic' needs a humanoid env (this env has no "
+                    "DeepMimic action units); use 'policy'"
+                )  # fmt: skip
+            std = tuple(float(x) for x in p.init_std / deepmimic_units)
+            out_scale = tuple(float(x) for x in p.init_output_scale / deepmimic_units)
         return cls(
             obs_dim=obs_dim,
             act_dim=act_dim,
             hidden=tuple(p.hidden),
             activation=p.activation,
-            init_std=p.init_std,
+            init_std=std,
             learn_std=p.learn_std,
-            init_output_scale=p.init_output_scale,
+            init_output_scale=out_scale,
             obs_norm_std_floor=p.obs_norm_std_floor,
             obs_norm_samples=p.obs_norm_samples,
             action_low=tuple(float(x) for x in scaling.policy_low),
@@ -87,19 +104,23 @@ class PolicySpec:
         return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in doc.items()})
 
 
-def probe_env(env_id: str, kwargs: dict, scaling: str = "box") -> tuple[int, int, ActionScaling]:
-    """(obs_dim, act_dim, action scaling) of an env, made once and closed."""
+def probe_env(
+    env_id: str, kwargs: dict, scaling: str = "box"
+) -> tuple[int, int, ActionScaling, np.ndarray | None]:
+    """(obs_dim, act_dim, action scaling, DeepMimic action units or None) of an env, made
+    once and closed."""
     env = make_env(env_id, kwargs)
     try:
-        return (*space_dims(env), ActionScaling.for_space(env.action_space, scaling))
+        scaled = ActionScaling.for_space(env.action_space, scaling)
+        return (*space_dims(env), scaled, deepmimic_action_units(env))
     finally:
         env.close()
 
 
 def spec_for_run(cfg: TrainConfig) -> tuple[PolicySpec, ActionScaling]:
     """The spec of a training config's policy on its env, and the env's action scaling."""
-    obs_dim, act_dim, scaling = probe_env(cfg.env.id, cfg.env.kwargs, cfg.env.action_scaling)
-    return PolicySpec.from_config(cfg.policy, obs_dim, act_dim, scaling), scaling
+    obs_dim, act_dim, scaling, units = probe_env(cfg.env.id, cfg.env.kwargs, cfg.env.action_scaling)
+    return PolicySpec.from_config(cfg.policy, obs_dim, act_dim, scaling, units), scaling
 
 
 POLICY_FORMAT = "mimiclab-policy"

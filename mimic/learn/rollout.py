@@ -39,7 +39,8 @@ __all__ = ["EPISODE_METRICS", "Batch", "Sampler"]
 
 @dataclass
 class Batch:
-    """All slots' steps of one iteration, slot after slot, each in time order."""
+    """All slots' steps of one iteration, slot after slot, each in time order (the steps of
+    episodes the env flagged invalid left out)."""
 
     obs: np.ndarray
     actions: np.ndarray
@@ -54,6 +55,7 @@ class Batch:
     episode_returns: list[float]
     episode_lengths: list[int]
     episode_metrics: dict[str, float]
+    invalid_episodes: int = 0  # flagged invalid by the env (info["valid"]): left out
 
     def __len__(self) -> int:
         return len(self.rewards)
@@ -129,10 +131,11 @@ class Sampler:
 
     def _batch(self, slots: list[dict[str, Any]]) -> Batch:
         a = self.shared.arrays
-        lengths = a["length"]
+        lengths, dropped = a["length"], a["dropped"]
+        kept = [~dropped[i, : lengths[i]] for i in range(self.num_envs)]
 
         def rows(arr: np.ndarray) -> np.ndarray:
-            return np.concatenate([arr[i, : lengths[i]] for i in range(self.num_envs)])
+            return np.concatenate([arr[i, : lengths[i]][kept[i]] for i in range(self.num_envs)])
 
         sums: dict[str, float] = {}
         counts: dict[str, int] = {}
@@ -157,6 +160,7 @@ class Sampler:
             episode_returns=[r for s in slots for r in s["returns"]],
             episode_lengths=[n for s in slots for n in s["lengths"]],
             episode_metrics={k: float(np.mean(v)) for k, v in sorted(metrics.items()) if v},
+            invalid_episodes=sum(s["invalid"] for s in slots),
         )
 
     def states(self) -> list[dict[str, Any]]:

@@ -195,6 +195,7 @@ class Trainer:
             "samples": float(self.samples),
             "iteration_samples": float(len(batch)),
             "episodes": float(len(batch.episode_returns)),
+            "invalid_episodes": float(batch.invalid_episodes),
             "episode_return": _mean(batch.episode_returns),
             "episode_length": _mean([float(n) for n in batch.episode_lengths]),
             "reward_mean": float(batch.rewards.mean()),

@@ -25,7 +25,7 @@ import torch
 from mimic.jobs.rundir import RunDir
 from mimic.learn.bc import gaussian_nll
 from mimic.learn.checkpoint import load_checkpoint, save_checkpoint
-from mimic.learn.env_factory import ActionScaling, make_env, space_dims
+from mimic.learn.env_factory import ActionScaling, deepmimic_action_units, make_env, space_dims
 from mimic.learn.networks import ValueFunction
 from mimic.learn.policy import PolicySpec
 from mimic.offline.config import MiloConfig
@@ -84,9 +84,10 @@ def build_policy(p, data: dict[str, np.ndarray], env_spec: dict[str, Any]):
     try:
         obs_dim, act_dim = space_dims(env)
         scaling = ActionScaling.for_space(env.action_space, env_spec["action_scaling"])
+        units = deepmimic_action_units(env)
     finally:
         env.close()
-    spec = PolicySpec.from_config(p, obs_dim, act_dim, scaling)
+    spec = PolicySpec.from_config(p, obs_dim, act_dim, scaling, units)
     policy = spec.build()
     policy.obs_norm.update(torch.as_tensor(data["obs"]))
     policy.obs_norm.max_samples.fill_(float(policy.obs_norm.count))  # frozen from here on

@@ -44,8 +44,6 @@ def test_clip_features_match_the_env_along_a_kinematic_replay(cls, clip, t0, loc
     want = amp_features_at_times(
         env.motion, times, AmpLayout(env.motion.skeleton), local_root=local_root
     )
-    # a start in the ground lifts character and reference: root heights shift by the lift
-    want[:, [0, POSE_BLOCK]] += env._offset[1]
     np.testing.assert_allclose(feats, want, atol=2e-5)  # amp_obs is float32
 
 

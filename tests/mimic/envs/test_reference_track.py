@@ -123,3 +123,21 @@ def test_the_reference_root_follows_the_character_across_100_cycle_wraps(motion)
                 assert np.all(np.abs(ref - prev_ref) <= max_step), u._k
             prev_ref = ref
     assert wraps >= 100 and on_boundary >= 5
+
+
+def test_a_lifted_start_leaves_the_reference_at_the_clips_heights():
+    """RSI starts of the run clip that penetrate the ground lift the character, not the
+    reference: its root and end effectors stay at the clip's heights."""
+    env = gym.make(IMITATE_ID, motion="run")
+    u = env.unwrapped
+    lifted = 0
+    for seed in range(40):
+        env.reset(seed=seed)
+        t = np.array([u._ref.time(0)])
+        clip_root = u.motion.sample_pose(t)[0, :3]
+        sim, ref = u.simulated_state().root_pos, u.reference_state().root_pos
+        np.testing.assert_allclose(ref, clip_root, atol=1e-12)
+        if sim[1] > clip_root[1] + 1e-6:
+            lifted += 1
+            np.testing.assert_allclose(sim[[0, 2]], clip_root[[0, 2]], atol=1e-9)
+    assert lifted >= 5  # the run clip's RSI starts penetrate often (issue 22: ~half)

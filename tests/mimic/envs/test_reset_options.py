@@ -119,7 +119,7 @@ def test_random_heading_turns_reference_and_character_together():
     assert reward == pytest.approx(1.0, abs=1e-9)
 
 
-def test_ground_penetration_is_lifted_with_the_reference():
+def test_ground_penetration_lifts_the_character_not_the_reference():
     env = HumanoidImitateEnv(motion="punch")
     clip_state = state_from_clip(
         env.motion.skeleton, env.motion.sample_pose(0.0), env.motion.sample_velocity(0.0)
@@ -129,9 +129,7 @@ def test_ground_penetration_is_lifted_with_the_reference():
     assert env._clearance.lowest(env.data) == pytest.approx(0.001, abs=1e-9)
     lift = env.simulated_state().root_pos[1] - clip_state.root_pos[1]
     assert 0.02 < lift < 0.04
-    np.testing.assert_allclose(
-        env.reference_state().root_pos, env.simulated_state().root_pos, atol=1e-12
-    )
+    np.testing.assert_allclose(env.reference_state().root_pos, clip_state.root_pos, atol=1e-12)
 
 
 @pytest.mark.parametrize(

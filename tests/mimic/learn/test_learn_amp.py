@@ -79,3 +79,24 @@ def test_learned_return_sums_each_episode_of_a_batch(config_doc, tmp_path):
     train(TrainConfig.model_validate(config_doc("smoke_gaifo.yaml")), RunDir(tmp_path))
     row = RunDir(tmp_path).read_metrics()[-1]
     assert row["learned_episode_return"] > 0  # softplus rewards are positive
+
+
+def test_the_style_reward_comes_from_the_discriminator_updated_on_this_batch(config_doc, tmp_path):
+    """DeepMimic's amp_agent.py updates D on the iteration's samples before PPO reads the
+    style reward: the logged reward is the updated D's on the batch."""
+    from mimic.learn.train import Trainer
+
+    trainer = Trainer(TrainConfig.model_validate(config_doc("smoke_amp.yaml")), RunDir(tmp_path))
+    try:
+        batch = trainer.sampler.collect(trainer.actor, 1, rate=1.0)
+        agent = torch.as_tensor(batch.extras["amp_obs"])
+        amp = trainer.learner
+        with torch.no_grad():
+            before = style_reward(amp.disc(agent), amp.cfg.style_reward_scale).mean().item()
+        stats = amp.update(batch, trainer.generator)
+        with torch.no_grad():
+            after = style_reward(amp.disc(agent), amp.cfg.style_reward_scale).mean().item()
+        assert abs(after - before) > 1e-4  # the update moved D on these samples
+        assert stats["style_reward_mean"] == pytest.approx(after, rel=1e-5)
+    finally:
+        trainer.close()

@@ -1,8 +1,12 @@
 """One policy module: the learner, rollout workers and loaded checkpoints build the same policy."""
 
+from pathlib import Path
+
 import numpy as np
+import pytest
 import torch
 
+from mimic.errors import ConfigError
 from mimic.jobs.rundir import RunDir
 from mimic.learn.config import TrainConfig
 from mimic.learn.policy import PolicySpec, load_policy, spec_for_run
@@ -78,3 +82,53 @@ def test_a_loaded_checkpoint_keeps_the_floor(tmp_path):
     assert cfg.policy.obs_norm_std_floor == FLOOR
     assert float(policy.obs_norm.std_floor) == FLOOR
     assert path.name.startswith("ckpt_")
+
+
+def _humanoid_cfg(config_file: str) -> TrainConfig:
+    import yaml
+
+    doc = yaml.safe_load((Path(__file__).parents[3] / config_file).read_text())
+    return TrainConfig.model_validate(doc)
+
+
+@pytest.mark.parametrize(
+    "config_file",
+    ["configs/deepmimic_walk.yaml", "configs/amp_walk.yaml", "configs/amp_heading.yaml"],
+)
+def test_deepmimic_configs_explore_with_deepmimics_std_per_dimension(config_file):
+    """std 0.05 in DeepMimic's units (CtCtrlUtil.cpp: σ = π per exp-map component, 2·range per
+    hinge) is 0.05·σ rad of PD target, and the mean layer's init spread 0.01·σ."""
+    import gymnasium as gym
+
+    import mimic.envs  # noqa: F401
+
+    cfg = _humanoid_cfg(config_file)
+    assert cfg.policy.std_units == "deepmimic"
+    spec, scaling = spec_for_run(cfg)
+    torch.manual_seed(0)
+    policy = spec.build()
+    amap = gym.make(cfg.env.id).unwrapped._actions
+    physical_std = policy.log_std.exp().double().numpy() * amap.half_range
+    np.testing.assert_allclose(physical_std, 0.05 * amap.std, rtol=1e-6)
+    spherical = np.isclose(amap.std, np.pi)
+    assert spherical.sum() == 24 and np.allclose(physical_std[spherical], 0.05 * np.pi)
+    # the mean layer's rows drawn from U[-0.01/u_i, 0.01/u_i]
+    rows = policy.mean_net[-1].weight.detach().abs().amax(dim=1).double().numpy()
+    bound = 0.01 / amap.spec_units
+    assert np.all(rows <= bound + 1e-9) and np.all(rows > 0.9 * bound)
+
+
+def test_deepmimic_units_on_an_env_without_them_are_refused():
+    cfg = _cfg(0).model_copy(deep=True)
+    cfg.policy.std_units = "deepmimic"
+    with pytest.raises(ConfigError) as e:
+        spec_for_run(cfg)
+    assert e.value.field == "policy.std_units"
+
+
+def test_a_policy_file_with_one_std_for_all_dimensions_still_builds():
+    spec, _ = spec_for_run(_cfg(0))
+    assert spec.init_std == 0.3  # "policy" units: the number as given, for every dimension
+    doc = {**spec.to_dict(), "init_std": 0.3}
+    policy = PolicySpec.from_dict(doc).build()
+    np.testing.assert_allclose(policy.log_std.exp().numpy(), 0.3, rtol=1e-6)

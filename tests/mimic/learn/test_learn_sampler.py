@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 
+from mimic.envs import IMITATE_ID
 from mimic.jobs.rundir import RunDir
 from mimic.learn.config import PolicyConfig, RolloutConfig, TrainConfig
 from mimic.learn.env_factory import make_env
@@ -18,7 +19,7 @@ RATE = 0.6
 
 
 def _policy():
-    obs_dim, act_dim, scaling = probe_env(ENV, {}, "box")
+    obs_dim, act_dim, scaling, _ = probe_env(ENV, {}, "box")
     cfg = PolicyConfig(hidden=[16], init_std=0.4, init_output_scale=1.0)
     torch.manual_seed(0)
     spec = PolicySpec.from_config(cfg, obs_dim, act_dim, scaling)
@@ -112,3 +113,25 @@ def test_a_run_resumed_on_other_worker_processes_continues_exactly(tmp_path):
     train(TrainConfig.model_validate(_tiny(2)), RunDir(tmp_path / "split"))
     assert rows("whole") == rows("split")
     assert [r["step"] for r in rows("split")] == [0, 1, 2, 3]
+
+
+def test_episodes_the_env_flags_invalid_are_left_out_of_the_batch():
+    """The humanoid at a 1/30 s physics step under full-range random actions diverges in about
+    half its 3 s episodes (info["valid"] False); their steps are dropped, as DeepMimic drops an
+    invalid path, and the valid episodes stay."""
+    kwargs = {"timestep": 1 / 30, "horizon": 3.0, "fall_bodies": []}
+    obs_dim, act_dim, scaling, _ = probe_env(IMITATE_ID, kwargs, "box")
+    policy_cfg = PolicyConfig(hidden=[16], init_std=0.6)
+    policy = PolicySpec.from_config(policy_cfg, obs_dim, act_dim, scaling).build()
+    rollout = RolloutConfig(samples_per_iter=1200, num_envs=2, finish_episodes=True)
+    spec = PolicySpec.from_config(policy_cfg, obs_dim, act_dim, scaling)
+    with Sampler(IMITATE_ID, kwargs, "box", SEED, rollout, spec) as sampler:
+        batch = sampler.collect(policy, 0, 1.0)
+        a = sampler.shared.arrays
+        stepped, dropped = int(a["length"].sum()), int(a["dropped"].sum())
+    assert batch.invalid_episodes > 0 and len(batch.episode_returns) > 0
+    assert dropped > 0 and len(batch) == stepped - dropped
+    # what is left is the valid episodes, whole: each slot stepped to an episode's end, and
+    # with no fall bodies a valid episode runs its 90 steps
+    assert all(n == 90 for n in batch.episode_lengths)
+    assert len(batch) == 90 * len(batch.episode_returns) == 90 * int(batch.episode_end.sum())
