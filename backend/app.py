@@ -8,9 +8,9 @@ from sqlalchemy.exc import OperationalError
 from sqlalchemy.exc import TimeoutError as PoolTimeout
 from starlette.middleware.trustedhost import TrustedHostMiddleware
 
-from backend.auth import require_token
+from backend.auth import Authenticate, require_token
 from backend.db import Database
-from backend.gate import InflightGate, SecurityHeaders, StrictJson
+from backend.gate import BodyReader, InflightGate, SecurityHeaders
 from backend.limits import BodySizeLimit
 from backend.queue import JobQueue
 from backend.routes import (
@@ -69,15 +69,20 @@ def create_app(
     app.add_exception_handler(OperationalError, _database_unavailable)
     app.add_exception_handler(PoolTimeout, _database_unavailable)
 
-    # Outermost last: security headers, trusted hosts, CORS, the in-flight gate, body limits,
-    # then strict JSON (it reads the body through the limit).
-    app.add_middleware(StrictJson)
+    # Outermost last: security headers, trusted hosts, CORS, authentication (from the headers
+    # alone), the body size limit, the body read with its deadline and JSON check, and only
+    # then the in-flight gate: neither a client without a token nor a slow body holds a place.
+    app.add_middleware(
+        InflightGate, limit=settings.api_max_inflight, wait_s=settings.api_queue_timeout_s
+    )
+    app.add_middleware(BodyReader, timeout_s=settings.api_body_timeout_s)
     upload_limit = settings.max_upload_bytes + MULTIPART_OVERHEAD
     app.add_middleware(
         BodySizeLimit,
         default=settings.max_request_bytes,
         by_path={("POST", "/api/motions"): max(upload_limit, settings.max_request_bytes)},
     )
+    app.add_middleware(Authenticate, db=app.state.db)
     if settings.cors_origins:
         app.add_middleware(
             CORSMiddleware,
@@ -86,9 +91,6 @@ def create_app(
             allow_headers=["Authorization", "Content-Type", "Last-Event-ID", "Range"],
             expose_headers=["Content-Range", "Accept-Ranges"],
         )
-    app.add_middleware(
-        InflightGate, limit=settings.api_max_inflight, wait_s=settings.api_queue_timeout_s
-    )
     app.add_middleware(TrustedHostMiddleware, allowed_hosts=settings.allowed_hosts)
     app.add_middleware(SecurityHeaders)
     return app

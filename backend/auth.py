@@ -2,6 +2,10 @@
 
 A token has 256 bits of entropy, so a fast hash is enough: there is nothing to brute-force
 that a slow password hash would protect.
+
+`Authenticate` checks the token of every /api request but the public ones from its headers
+alone, outermost of the API's limits: a request without a valid token is answered 401 before
+a byte of its body is read or a place of the in-flight gate is taken (backend/gate.py).
 """
 
 import hashlib
@@ -9,11 +13,16 @@ import secrets
 from datetime import timedelta
 from typing import Annotated
 
+from anyio import to_thread
 from fastapi import Depends, HTTPException, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlalchemy import select, update
+from sqlalchemy.exc import OperationalError
+from sqlalchemy.exc import TimeoutError as PoolTimeout
+from starlette.types import ASGIApp, Receive, Scope, Send
 
 from backend.db import Database
+from backend.gate import send_json
 from backend.models import ApiToken, utcnow
 
 PREFIX = "mlt_"
@@ -73,22 +82,70 @@ def count_tokens(db: Database) -> int:
         return len(s.scalars(select(ApiToken.id).where(ApiToken.revoked_at.is_(None))).all())
 
 
+def token_id(db: Database, token: str) -> int | None:
+    """The id of this unrevoked token, or None; notes its use at most once a minute."""
+    digest = hash_token(token)
+    with db.read_session() as s:  # a read: no write lock per request on SQLite
+        found = s.scalar(
+            select(ApiToken).where(ApiToken.token_hash == digest, ApiToken.revoked_at.is_(None))
+        )
+    if found is None:
+        return None
+    now = utcnow()
+    if found.last_used_at is None or now - found.last_used_at > timedelta(minutes=1):
+        with db.session() as s:
+            s.execute(update(ApiToken).where(ApiToken.id == found.id).values(last_used_at=now))
+    return found.id
+
+
+PUBLIC = frozenset(
+    {"/api/health", "/api/ready", "/api/openapi.json", "/api/docs", "/api/docs/oauth2-redirect"}
+)
+CHALLENGE = {"www-authenticate": "Bearer"}
+
+
+def _bearer(scope: Scope) -> str | None:
+    for name, value in scope["headers"]:
+        if name == b"authorization":
+            scheme, _, credentials = value.decode("latin-1").partition(" ")
+            if scheme.lower() == "bearer" and credentials.strip():
+                return credentials.strip()
+            return None
+    return None
+
+
+class Authenticate:
+    def __init__(self, app: ASGIApp, db: Database):
+        self.app, self.db = app, db
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        path = scope.get("path", "")
+        if scope["type"] != "http" or not path.startswith("/api/") or path in PUBLIC:
+            await self.app(scope, receive, send)
+            return
+        token = _bearer(scope)
+        if token is None:
+            await send_json(send, 401, "missing bearer token", CHALLENGE)
+            return
+        try:
+            found = await to_thread.run_sync(token_id, self.db, token)
+        except (OperationalError, PoolTimeout) as e:
+            detail = f"the database is unavailable or busy ({type(e).__name__}); retry shortly"
+            await send_json(send, 503, detail, {"retry-after": "1"})
+            return
+        if found is None:
+            await send_json(send, 401, "invalid or revoked token", CHALLENGE)
+            return
+        scope.setdefault("state", {})["token_id"] = found
+        await self.app(scope, receive, send)
+
+
 def require_token(
     request: Request, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]
 ) -> int:
-    """The caller's token id; 401 without a valid bearer token."""
-    if credentials is None or credentials.scheme.lower() != "bearer":
+    """The caller's token id, as `Authenticate` found it (the bearer dependency puts the
+    scheme into the API's schema); 401 where no token was checked."""
+    found = getattr(request.state, "token_id", None)
+    if found is None:
         raise HTTPException(401, "missing bearer token", headers={"WWW-Authenticate": "Bearer"})
-    db: Database = request.app.state.db
-    digest = hash_token(credentials.credentials)
-    with db.read_session() as s:  # a read: no write lock per request on SQLite
-        token = s.scalar(
-            select(ApiToken).where(ApiToken.token_hash == digest, ApiToken.revoked_at.is_(None))
-        )
-    if token is None:
-        raise HTTPException(401, "invalid or revoked token", headers={"WWW-Authenticate": "Bearer"})
-    now = utcnow()
-    if token.last_used_at is None or now - token.last_used_at > timedelta(minutes=1):
-        with db.session() as s:
-            s.execute(update(ApiToken).where(ApiToken.id == token.id).values(last_used_at=now))
-    return token.id
+    return found

@@ -7,9 +7,12 @@ requests holding a pooled connection wait for a thread to serialise their respon
 every thread waits for a connection. A request leaves the gate when its response starts, so
 a live stream (SSE) does not hold a place. Liveness and readiness are never gated.
 
-StrictJson: a JSON body must be standard JSON (no NaN or Infinity, which no response can
-echo back and no database column takes) nested at most MAX_DEPTH deep; otherwise 422, before
-anything parses it again.
+BodyReader: a request's whole body is read before the gate, within `timeout_s` (408 after
+it), so a client that trickles its body holds no place of the gate. A JSON body must be
+standard JSON (no NaN or Infinity, which no response can echo back and no database column
+takes) nested at most MAX_DEPTH deep; otherwise 422, before anything parses it again. The
+size limit (backend/limits.py) applies while it streams in, and authentication
+(backend/auth.py) comes before either.
 
 SecurityHeaders: the dashboard's content policy and the usual anti-framing, anti-sniffing
 and referrer headers on every response.
@@ -107,23 +110,36 @@ def _is_json(scope: Scope) -> bool:
     return False
 
 
-class StrictJson:
-    def __init__(self, app: ASGIApp):
-        self.app = app
+def _has_body(scope: Scope) -> bool:
+    for name, value in scope["headers"]:
+        if name == b"transfer-encoding" or (name == b"content-length" and value.strip() != b"0"):
+            return True
+    return False
+
+
+class BodyReader:
+    def __init__(self, app: ASGIApp, timeout_s: float):
+        self.app, self.timeout_s = app, timeout_s
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http" or not _is_json(scope):
+        if scope["type"] != "http" or not _has_body(scope):
             await self.app(scope, receive, send)
             return
         chunks, more = [], True
-        while more:
-            message = await receive()
-            if message["type"] != "http.request":
-                break
-            chunks.append(message.get("body", b""))
-            more = message.get("more_body", False)
+        try:
+            async with asyncio.timeout(self.timeout_s):
+                while more:
+                    message = await receive()
+                    if message["type"] != "http.request":
+                        return  # the client went away
+                    chunks.append(message.get("body", b""))
+                    more = message.get("more_body", False)
+        except TimeoutError:
+            msg = f"the request body did not arrive within {self.timeout_s:g} s"
+            await send_json(send, 408, msg, {"connection": "close"})
+            return
         body = b"".join(chunks)
-        problem = json_problem(body) if body else None
+        problem = json_problem(body) if body and _is_json(scope) else None
         if problem:
             detail = [{"loc": ["body"], "msg": problem, "type": "json_invalid"}]
             await send_json(send, 422, detail)

@@ -132,6 +132,16 @@ class Job(Base):
     source_job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id", ondelete="SET NULL"))
     # the submitting client's Idempotency-Key: a repeated submit returns this job
     idempotency_key: Mapped[str | None] = mapped_column(String(200), unique=True, index=True)
+    # who the job is, beyond its id (which a fresh database hands out again): it names the
+    # run directory and is recorded in it. None: a job from before migration 0005.
+    uid: Mapped[str | None] = mapped_column(
+        String(32), unique=True, index=True, default=lambda: secrets.token_hex(16)
+    )
+
+    @property
+    def run_name(self) -> str:
+        """The run directory's name under the runs folder."""
+        return str(self.id) if self.uid is None else f"{self.id}-{self.uid[:12]}"
 
 
 class JobEvent(Base):

@@ -63,6 +63,7 @@ class JobOut(BaseModel):
     id: int
     kind: str
     name: str | None
+    run_name: str = Field(description="its run directory under the home's runs/ folder")
     experiment_id: int | None
     config: dict[str, Any]
     state: str

@@ -77,6 +77,9 @@ class Settings(BaseSettings):
     api_queue_timeout_s: float = Field(
         15.0, gt=0, description="a request waiting longer for its turn gets 503 + Retry-After"
     )
+    api_body_timeout_s: float = Field(
+        10.0, gt=0, description="a request body must arrive within this (408 otherwise)"
+    )
     db_pool_size: int = Field(24, ge=1, description="connections per process, and as many more")
     sqlite_busy_timeout_s: float = Field(10.0, gt=0, description="wait for SQLite's write lock")
     run_memory_limit_mb: int = Field(
@@ -97,6 +100,10 @@ class Settings(BaseSettings):
     @property
     def runs_dir(self) -> Path:
         return self.home / "runs"
+
+    def run_dir(self, job) -> Path:
+        """The run directory of a job row (backend.models.Job)."""
+        return self.runs_dir / job.run_name
 
     @property
     def db_url(self) -> str:

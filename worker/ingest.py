@@ -246,12 +246,33 @@ def read_progress(run_dir: Path) -> dict[str, Any] | None:
     return {"done": float(numbers[0]), "total": float(numbers[1]), "unit": str(doc.get("unit", ""))}
 
 
+def finite_json(value: Any, path: str = "") -> tuple[Any, list[str]]:
+    """`value` with every non-finite number (NaN, ±Infinity, which JSON columns refuse)
+    replaced by None, and the dotted paths of those replaced."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None, [path or "."]
+    if isinstance(value, dict):
+        items = [(k, *finite_json(v, f"{path}.{k}" if path else str(k))) for k, v in value.items()]
+        return {k: v for k, v, _ in items}, [p for _, _, found in items for p in found]
+    if isinstance(value, list):
+        items = [finite_json(v, f"{path}[{i}]") for i, v in enumerate(value)]
+        return [v for v, _ in items], [p for _, found in items for p in found]
+    return value, []
+
+
 def read_result(run_dir: Path) -> dict[str, Any] | None:
+    """result.json as the run wrote it, made storable: non-finite numbers become null and
+    are listed under "non_finite" (a diverged run's NaN loss, say)."""
     try:
         doc = json.loads((run_dir / "result.json").read_text())
-    except (FileNotFoundError, json.JSONDecodeError):
+    except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
         return None
-    return doc if isinstance(doc, dict) else None
+    if not isinstance(doc, dict):
+        return None
+    doc, replaced = finite_json(doc)
+    if replaced:
+        doc["non_finite"] = replaced
+    return doc
 
 
 def log_tail(path: Path, lines: int = 20) -> str:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from sqlalchemy import select
-from sqlalchemy.exc import DBAPIError
+from sqlalchemy.exc import DBAPIError, InterfaceError, OperationalError
 
 from backend import lifecycle, references
 from backend.db import Database
@@ -32,6 +32,7 @@ from backend.settings import Settings
 from mimic.atomic import write_atomic
 from mimic.jobs import RunDir
 from mimic.jobs.context import EXIT_BAD_CONFIG, EXIT_OK, EXIT_STOPPED
+from mimic.jobs.rundir import ForeignRunDir
 from worker.evalclips import ClipCadence, EvalClips
 from worker.ingest import RunIngest, checkpoint_step, log_tail, read_progress, read_result
 from worker.processes import is_run_of, kill_group, mimic_command, run_preexec
@@ -40,14 +41,20 @@ log = logging.getLogger("mimiclab.worker")
 DB_OUTAGE_S = 600.0  # how long the end of a run waits for a database that went away
 
 
+def unavailable(e: DBAPIError) -> bool:
+    """Is this the database being away (worth retrying), not it refusing what was sent?"""
+    return isinstance(e, OperationalError | InterfaceError) or e.connection_invalidated
+
+
 def retry_db(what: str, fn, *args, deadline_s: float = DB_OUTAGE_S):
-    """fn(*args), retried while the database is unreachable (DBAPIError), up to deadline_s."""
+    """fn(*args), retried while the database is unreachable, up to deadline_s; any other
+    database error (a value it refuses) is raised at once."""
     deadline, pause = time.monotonic() + deadline_s, 0.2
     while True:
         try:
             return fn(*args)
         except DBAPIError as e:
-            if time.monotonic() > deadline:
+            if not unavailable(e) or time.monotonic() > deadline:
                 raise
             log.warning("%s: database unavailable (%s); retrying", what, type(e.orig).__name__)
             time.sleep(pause)
@@ -80,17 +87,29 @@ class Supervisor:
             if job is None:
                 return None
             prev_pid, kind, config = job.pid, job.kind, dict(job.config)
-            attempt = job.attempts
-        run_dir = self.settings.runs_dir / str(job_id)
+            attempt, uid = job.attempts, job.uid
+            run_dir = self.settings.run_dir(job)
         if prev_pid and is_run_of(prev_pid, run_dir):
             kill_group(prev_pid, signal.SIGKILL)  # an earlier attempt on this host lingers
+        try:
+            if uid is not None:  # (a job from before migration 0005 has no identity to check)
+                RunDir(run_dir).claim(uid)
+        except ForeignRunDir as e:
+            with self.db.session() as s:
+                lifecycle.finish(s, job_id, self.worker_id, FAILED, error=f"not resumed: {e}")
+            return FAILED
         resume_step = self._prepare(job_id, run_dir, kind, config)
         if resume_step is not None:
             with self.db.session() as s:
                 lifecycle.add_event(
                     s, job_id, "resumed", f"from checkpoint step {resume_step}", attempt
                 )
-        return self._supervise(job_id, run_dir, kind)
+        try:
+            return self._supervise(job_id, run_dir, kind)
+        except DBAPIError as e:
+            if unavailable(e):
+                raise
+            return self._refused(job_id, e)
 
     def _stopping(self, s) -> bool:
         return s.scalar(select(Worker.state).where(Worker.id == self.worker_id)) == "stopping"
@@ -167,6 +186,8 @@ class Supervisor:
                     if pulse.owned:  # (a job taken from us gets none of this run's rows)
                         ingest.poll()
                 except DBAPIError as e:  # the run goes on; catch up once the database is back
+                    if not unavailable(e):
+                        raise
                     log.warning("job %s: database unavailable (%s)", job_id, type(e.orig).__name__)
                     time.sleep(self.settings.poll_interval_s)
                     continue
@@ -194,6 +215,21 @@ class Supervisor:
                 clips.kill()
         retry_db(f"job {job_id}: final ingest", ingest.poll, True)
         return retry_db(f"job {job_id}: conclusion", self._conclude, job_id, run_dir, rc, stop)
+
+    def _refused(self, job_id: int, e: DBAPIError) -> str:
+        """A database error that retrying cannot cure (it refused a value of the run): the
+        job fails with it, and the worker goes on to the next."""
+        why = str(e.orig).strip().splitlines()[0][:300] if e.orig is not None else str(e)[:300]
+        log.error("job %s: the database refused the run's output: %s", job_id, why)
+        with self.db.session() as s:
+            lifecycle.finish(
+                s,
+                job_id,
+                self.worker_id,
+                FAILED,
+                error=f"the database refused the run's output ({type(e.orig).__name__}): {why}",
+            )
+        return FAILED
 
     def _pulse(self, job_id: int, run_dir: Path, pid: int) -> lifecycle.Pulse:
         with self.db.session() as s:

@@ -170,8 +170,7 @@ def job_eval_record(
 ) -> dict[str, Any]:
     """One evaluation record as the run wrote it (a report draws its tables, histograms and
     curves from it)."""
-    job_or_404(s, job_id)
-    path = settings.runs_dir / str(job_id) / "eval" / f"{name}.json"
+    path = settings.run_dir(job_or_404(s, job_id)) / "eval" / f"{name}.json"
     if not path.is_file():
         raise HTTPException(404, f"job {job_id} has no evaluation record {name!r}")
     if path.stat().st_size > MAX_RECORD_BYTES:
@@ -186,8 +185,7 @@ def job_eval_record(
 def job_evals(job_id: RowId, s: DbSession, settings: AppSettings) -> list[EvalRecord]:
     """The run's evaluation records (eval/<name>.json: mean of return, length, DTW cost, pose
     error...) in training order, where this API shares the workers' disk (as for the log)."""
-    job_or_404(s, job_id)
-    folder = settings.runs_dir / str(job_id) / "eval"
+    folder = settings.run_dir(job_or_404(s, job_id)) / "eval"
     out = []
     for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
         try:

@@ -280,8 +280,7 @@ def clone_job(
 )
 def job_log(job_id: RowId, s: DbSession, settings: AppSettings) -> Response:
     """The run's console output (the last 64 KiB), where this API shares the workers' disk."""
-    job_or_404(s, job_id)
-    path = settings.runs_dir / str(job_id) / "log.txt"
+    path = settings.run_dir(job_or_404(s, job_id)) / "log.txt"
     if not path.exists():
         return Response("", media_type="text/plain")
     with path.open("rb") as f:

@@ -12,6 +12,11 @@ import yaml
 from mimic.atomic import write_atomic
 
 JOB_FILE = "job.yaml"
+OWNER_FILE = "owner"  # the identity of the service job the directory belongs to
+
+
+class ForeignRunDir(ValueError):
+    """The directory belongs to another job: it must not be resumed or written."""
 
 
 class RunDir:
@@ -47,6 +52,20 @@ class RunDir:
         return d
 
     # -- job -----------------------------------------------------------------------------
+    def claim(self, owner: str) -> None:
+        """Record `owner` as this directory's job, or check that it is the one recorded; a
+        directory with files but no owner is foreign too (never taken over)."""
+        path = self.path / OWNER_FILE
+        if path.is_file():
+            recorded = path.read_text().strip()
+            if recorded != owner:
+                raise ForeignRunDir(f"{self.path} belongs to job {recorded}, not {owner}")
+            return
+        if self.path.is_dir() and any(self.path.iterdir()):
+            raise ForeignRunDir(f"{self.path} holds another run (no {OWNER_FILE} file)")
+        self.path.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, owner.encode())
+
     def write_job(self, kind: str, config: dict[str, Any]) -> None:
         self.path.mkdir(parents=True, exist_ok=True)
         text = yaml.safe_dump({"kind": kind, "config": config}, sort_keys=False)

@@ -87,7 +87,8 @@ def test_series_names_come_from_the_rollups(service):
 
 def test_evaluation_records_are_read_from_the_run(service):
     job_id = add_job(service, "train", {}, state="succeeded")
-    folder = service.settings.runs_dir / str(job_id) / "eval"
+    run_name = service.get(f"/api/jobs/{job_id}").json()["run_name"]
+    folder = service.settings.runs_dir / run_name / "eval"
     folder.mkdir(parents=True)
     summary = {"mean": 20.0, "std": 1.0, "min": 19.0, "max": 21.0}
     (folder / "iter_00000009.json").write_text(

@@ -373,7 +373,8 @@ def test_a_stored_evaluation_trajectory_plays_beside_its_reference(page, served)
             "reference": frames[half:] + frames[:half],
         },
     }
-    folder = served.home / "runs" / str(job_id) / "eval"
+    run_name = served.http.get(f"/api/jobs/{job_id}").json()["run_name"]
+    folder = served.home / "runs" / run_name / "eval"
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "final.json").write_text(json.dumps(record))
     page.goto(f"{served.url}/#/jobs/{job_id}?tab=report")

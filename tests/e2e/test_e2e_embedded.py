@@ -116,12 +116,10 @@ def test_cancel_mid_run_checkpoints_and_leaves_no_process(served):
     assert ckpts[-1]["step"] == last  # written on the way out, at the last logged step
     assert last % SYNTHETIC["checkpoint_every"] != 0 or len(ckpts) >= 1
     assert f"stopped at checkpoint step {last}" in job["events"][-1]["message"]
-    state = torch.load(
-        served.home / "runs" / str(job_id) / "checkpoints" / ckpts[-1]["filename"],
-        weights_only=True,
-    )
+    run_dir = served.home / "runs" / job["run_name"]
+    state = torch.load(run_dir / "checkpoints" / ckpts[-1]["filename"], weights_only=True)
     assert state["step"] == last
-    assert not processes_mentioning(str(served.home / "runs" / str(job_id)))
+    assert not processes_mentioning(str(run_dir))
 
 
 def test_client_submits_follows_and_downloads(served, tmp_path):

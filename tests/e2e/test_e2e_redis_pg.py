@@ -45,7 +45,7 @@ def test_worker_killed_mid_job_resumes_from_checkpoint(redis_pg_stack, tmp_path)
     stack.wait_state(job_id, {"running"})
     stack.wait_checkpoint(job_id)
     first.kill()  # SIGKILL to the worker's main process and its pool child
-    run_dir = str(stack.home / "runs" / str(job_id))
+    run_dir = str(stack.home / "runs" / stack.job(job_id)["run_name"])
     # the run gets SIGTERM as its supervisor dies, checkpoints and exits
     wait_for(lambda: not processes_mentioning(run_dir), 30, "the orphaned run to exit")
     stack.start_worker()
@@ -83,7 +83,7 @@ def test_worker_shutdown_checkpoints_and_requeues_the_running_job(redis_pg_stack
     assert job["state"] == "queued", job
     requeued = [e for e in job["events"] if e["type"] == "requeued"]
     assert requeued and "worker stopping" in requeued[-1]["message"]
-    assert not processes_mentioning(str(stack.home / "runs" / str(job_id)))
+    assert not processes_mentioning(str(stack.home / "runs" / job["run_name"]))
     stack.start_worker()
     job = stack.wait_state(job_id, {"succeeded", "failed"})
     assert job["state"] == "succeeded" and job["attempts"] == 2, job

@@ -42,7 +42,8 @@ def test_checkpoint_every_iteration_gets_few_clips_and_few_stored_checkpoints(tm
     state = Supervisor(settings, db, JobQueue(settings), "w-test").run(job_id)
 
     assert state == "succeeded"
-    run_dir = settings.runs_dir / str(job_id)
+    with db.session() as s:
+        run_dir = settings.run_dir(s.get(Job, job_id))
     on_disk = sorted(p.name for p in (run_dir / "checkpoints").glob("ckpt_*.pt"))
     evals = {}  # step -> the run's evaluation, from its own records
     for path in (run_dir / "eval").glob("*.json"):
