@@ -2,7 +2,12 @@
 
 Per episode: return and length, and where the env reports them in `info` (MimicLab's
 imitation envs do), the metrics of docs/deepmimic-reference.md §11 — the DTW cost between the
-simulated and the reference joint positions, and the mean per-step pose error. Optionally the
+simulated and the reference joint positions, and the mean per-step pose error. On MimicLab's
+humanoids also the field's tracking metrics (the PHC / ProtoMotions protocol): global MPJPE,
+the distance of each joint of the character from the reference's in the world, averaged over
+joints and the episode's frames (its start included), in mm; and success, 0 once that
+per-frame mean exceeds SUCCESS_LIMIT_M at any frame or the character falls, else 1 (its mean
+over episodes is the success rate). Optionally the
 first episode is rendered to an MP4 with a PNG poster (its frame at 1 s) beside it, and
 on MimicLab's humanoids its first frames' joint positions, simulated and reference, can be
 kept in the record ("trajectory": fps, parents, frames, reference) for the dashboard.
@@ -24,6 +29,8 @@ from mimic.jobs.rundir import RunDir
 from mimic.learn.env_factory import ActionScaling, make_env
 from mimic.learn.networks import GaussianPolicy
 from mimic.learn.rollout import EPISODE_METRICS
+
+SUCCESS_LIMIT_M = 0.5
 
 
 def _summary(values: list[float]) -> dict[str, float]:
@@ -53,13 +60,15 @@ def evaluate_policy(
     action_map = ActionScaling.for_space(env.action_space, scaling)
     per_episode: list[dict[str, float]] = []
     writer = None
-    track = trajectory_frames > 0 and hasattr(env.unwrapped, "simulated_state")
+    humanoid = hasattr(env.unwrapped, "simulated_state")
+    track = trajectory_frames > 0 and humanoid
     frames: dict[str, list] = {"frames": [], "reference": []}
     try:
         for ep in range(episodes):
             obs, _ = env.reset(seed=seed + ep)
             total, length, done = 0.0, 0, False
             info: dict[str, Any] = {}
+            errors = [_joint_error(env.unwrapped)] if humanoid else []
             while not done:
                 if track and ep == 0 and length < trajectory_frames:
                     _record_joints(env.unwrapped, frames)
@@ -70,12 +79,18 @@ def evaluate_policy(
                 total += float(reward)
                 length += 1
                 done = terminated or truncated
+                if humanoid:
+                    errors.append(_joint_error(env.unwrapped))
                 if video and ep == 0 and length <= video_seconds * _control_hz(env):
                     writer = _write_frame(writer, env, video)
                     if length == round(_control_hz(env)) or done:  # the frame at 1 s
                         imageio.imwrite(Path(video).with_suffix(".png"), writer.last)
             row = {"return": total, "length": float(length), "terminated": float(terminated)}
             row.update({k: float(info[k]) for k in EPISODE_METRICS if k in info})
+            if humanoid:
+                fell = bool(info.get("fallen", False))
+                row["mpjpe_mm"] = 1000.0 * float(np.mean(errors))
+                row["success"] = float(max(errors) <= SUCCESS_LIMIT_M and not fell)
             per_episode.append(row)
     finally:
         if writer is not None:
@@ -96,6 +111,12 @@ def evaluate_policy(
             **frames,
         }
     return record
+
+
+def _joint_error(env) -> float:
+    """Mean over joints of the world distance between the character's and the reference's."""
+    sim, ref = env.simulated_state().joint_pos, env.reference_state().joint_pos
+    return float(np.linalg.norm(sim - ref, axis=-1).mean())
 
 
 def _record_joints(env, frames: dict[str, list]) -> None:

@@ -386,6 +386,25 @@ def test_a_stored_evaluation_trajectory_plays_beside_its_reference(page, served)
     shot(page, "trajectory")
 
 
+def test_the_headline_shows_the_fields_tracking_metrics(page, served):
+    """Success rate and global MPJPE (mimic.learn.evaluate) beside pose error and DTW."""
+    job_id = served.submit("synthetic", {**SYNTHETIC, "steps": 3})
+    served.wait(job_id, {"succeeded"})
+    run_name = served.http.get(f"/api/jobs/{job_id}").json()["run_name"]
+    folder = served.home / "runs" / run_name / "eval"
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, success, mpjpe in (("iter_00000001", 0.25, 80.0), ("final", 0.75, 42.5)):
+        record = {
+            "iteration": 1 if name != "final" else 2,
+            "success": {"mean": success, "std": 0.0, "min": 0.0, "max": 1.0},
+            "mpjpe_mm": {"mean": mpjpe, "std": 1.0, "min": mpjpe - 1, "max": mpjpe + 1},
+        }
+        (folder / f"{name}.json").write_text(json.dumps(record))
+    page.goto(f"{served.url}/#/jobs/{job_id}")
+    expect(page.locator("[data-stat='best success rate'] b")).to_have_text("75 %")
+    expect(page.locator("[data-stat='best MPJPE mm'] b")).to_have_text("42.5")
+
+
 def test_workers_page_shows_the_embedded_worker(page, served):
     page.goto(f"{served.url}/#/workers")
     row = page.locator("tr.worker-row").first

@@ -16,7 +16,7 @@ interface Run {
   evals: EvalRecord[];
 }
 
-const EVAL_KEYS = ["return", "length", "pose_error", "dtw_cost", "terminated"];
+const EVAL_KEYS = ["return", "length", "success", "mpjpe_mm", "pose_error", "dtw_cost", "terminated"];
 
 function finalEval(r: Run): Record<string, number> {
   const fromResult = r.job.result?.eval as Record<string, { mean: number }> | undefined;

@@ -22,6 +22,10 @@ const EVAL_OF: Record<string, string> = {
   episode_return: "return",
 };
 
+function pct(v: number | null): string {
+  return v === null ? "–" : `${Math.round(100 * v)} %`;
+}
+
 function last(s: Series | undefined): number | null {
   return s && s.value.length ? s.value[s.value.length - 1] : null;
 }
@@ -82,6 +86,9 @@ function Headline({ job, series, evals }: { job: Job; series: Map<string, Series
   if (records.length || job.kind === "train" || job.kind === "evaluate") {
     items.push(
       ["best eval length", num(best("length", Math.max))],
+      // the field's tracking metrics (PHC / ProtoMotions) beside DeepMimic's
+      ["best success rate", pct(best("success", Math.max))],
+      ["best MPJPE mm", num(best("mpjpe_mm", Math.min))],
       ["best pose error", num(best("pose_error", Math.min))],
       ["best DTW", num(best("dtw_cost", Math.min))],
     );
