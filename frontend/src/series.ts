@@ -133,7 +133,7 @@ const OPTIM = new Set([
   "value_target_mean", "surrogate_gain", "step_fraction", "step_accepted",
   "exploration_rate", "stochastic_fraction", "loss", "grad_norm",
 ]);
-const THROUGHPUT = new Set(["samples", "iteration_samples", "samples_per_s", "iteration_s", "episodes"]);
+const THROUGHPUT = new Set(["samples", "iteration_samples", "samples_per_s", "rollout_samples_per_s", "iteration_s", "episodes"]);
 const RETURNS = new Set(["episode_return", "reward_mean", "learned_episode_return", "style_reward_mean"]);
 
 /** The chart group a metric name belongs to (the README lists the names training logs). */

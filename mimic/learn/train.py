@@ -200,9 +200,11 @@ class Trainer:
             "episode_length": _mean([float(n) for n in batch.episode_lengths]),
             "reward_mean": float(batch.rewards.mean()),
             "exploration_rate": rate,
-            "samples_per_s": len(batch) / max(collect_s, 1e-9),
             "iteration_s": time.monotonic() - t0,
         }
+        # end to end (sampling and update) and the rollout's rate alone
+        row["samples_per_s"] = len(batch) / max(row["iteration_s"], 1e-9)
+        row["rollout_samples_per_s"] = len(batch) / max(collect_s, 1e-9)
         row.update({f"reward/{k}": v for k, v in batch.reward_terms.items()})
         row.update({f"episode_{k}": v for k, v in batch.episode_metrics.items()})
         row.update(metrics)

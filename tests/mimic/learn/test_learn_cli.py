@@ -46,8 +46,11 @@ def test_train_writes_the_run_directory_a_worker_would(tmp_path, capsys):
         "clip_fraction",
         "entropy",
         "samples_per_s",
+        "rollout_samples_per_s",
     ):
         assert key in rows[-1], key
+    # end to end (sampling and update) is never above the rollout's rate alone
+    assert rows[-1]["samples_per_s"] <= rows[-1]["rollout_samples_per_s"]
     assert run.latest_checkpoint().name == "ckpt_00000001.pt"
     assert json.loads((out / "eval" / "final.json").read_text())["num_episodes"] == 1
     assert run.read_result()["iterations"] == 2

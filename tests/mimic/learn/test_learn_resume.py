@@ -12,7 +12,7 @@ from mimic.jobs.rundir import RunDir
 from mimic.learn.config import TrainConfig
 from mimic.learn.train import TrainingStopped, train
 
-VOLATILE = {"wall_time", "samples_per_s", "iteration_s"}
+VOLATILE = {"wall_time", "samples_per_s", "rollout_samples_per_s", "iteration_s"}
 
 
 def _tiny(env_id: str, workers: int, algo: dict | None = None) -> dict:

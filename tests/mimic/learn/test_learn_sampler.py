@@ -99,7 +99,7 @@ def _tiny(workers: int) -> dict:
 
 
 def test_a_run_resumed_on_other_worker_processes_continues_exactly(tmp_path):
-    volatile = {"wall_time", "samples_per_s", "iteration_s"}
+    volatile = {"wall_time", "samples_per_s", "rollout_samples_per_s", "iteration_s"}
 
     def rows(name):
         metrics = RunDir(tmp_path / name).read_metrics()
