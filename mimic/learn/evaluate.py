@@ -3,11 +3,8 @@
 Per episode: return and length, and where the env reports them in `info` (MimicLab's
 imitation envs do), the metrics of docs/deepmimic-reference.md §11 — the DTW cost between the
 simulated and the reference joint positions, and the mean per-step pose error. On MimicLab's
-humanoids also the field's tracking metrics (the PHC / ProtoMotions protocol): global MPJPE,
-the distance of each joint of the character from the reference's in the world, averaged over
-joints and the episode's frames (its start included), in mm; and success, 0 once that
-per-frame mean exceeds SUCCESS_LIMIT_M at any frame or the character falls, else 1 (its mean
-over episodes is the success rate). Optionally the
+humanoids also the field's tracking metrics, global MPJPE (mm) and success
+(mimic/eval/tracking.py). Optionally the
 first episode is rendered to an MP4 with a PNG poster (its frame at 1 s) beside it, and
 on MimicLab's humanoids its first frames' joint positions, simulated and reference, can be
 kept in the record ("trajectory": fps, parents, frames, reference) for the dashboard.
@@ -25,12 +22,11 @@ import numpy as np
 import torch
 
 from mimic.atomic import write_atomic
+from mimic.eval.tracking import frame_error, tracking_metrics
 from mimic.jobs.rundir import RunDir
 from mimic.learn.env_factory import ActionScaling, make_env
 from mimic.learn.networks import GaussianPolicy
 from mimic.learn.rollout import EPISODE_METRICS
-
-SUCCESS_LIMIT_M = 0.5
 
 
 def _summary(values: list[float]) -> dict[str, float]:
@@ -88,9 +84,7 @@ def evaluate_policy(
             row = {"return": total, "length": float(length), "terminated": float(terminated)}
             row.update({k: float(info[k]) for k in EPISODE_METRICS if k in info})
             if humanoid:
-                fell = bool(info.get("fallen", False))
-                row["mpjpe_mm"] = 1000.0 * float(np.mean(errors))
-                row["success"] = float(max(errors) <= SUCCESS_LIMIT_M and not fell)
+                row.update(tracking_metrics(errors, bool(info.get("fallen", False))))
             per_episode.append(row)
     finally:
         if writer is not None:
@@ -114,9 +108,7 @@ def evaluate_policy(
 
 
 def _joint_error(env) -> float:
-    """Mean over joints of the world distance between the character's and the reference's."""
-    sim, ref = env.simulated_state().joint_pos, env.reference_state().joint_pos
-    return float(np.linalg.norm(sim - ref, axis=-1).mean())
+    return float(frame_error(env.simulated_state().joint_pos, env.reference_state().joint_pos))
 
 
 def _record_joints(env, frames: dict[str, list]) -> None:

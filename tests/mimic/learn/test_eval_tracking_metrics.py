@@ -52,3 +52,24 @@ def test_a_policy_that_falls_fails_and_its_mpjpe_is_the_mean_joint_distance():
             ).mean()
         )
     assert record["episodes"][0]["mpjpe_mm"] == pytest.approx(1000 * np.mean(errors), rel=1e-9)
+
+
+def test_a_trajectory_that_drifts_past_half_a_metre_fails():
+    from mimic.eval.tracking import frame_error, tracking_metrics
+
+    ref = np.zeros((40, 15, 3))
+    sim = ref.copy()
+    sim[:, :, 0] = np.linspace(0.0, 0.6, 40)[:, None]  # every joint drifts along x
+    errors = frame_error(sim, ref)
+    assert np.flatnonzero(errors > 0.5)[0] == 33  # the first frame past 0.5 m
+    assert tracking_metrics(errors, fell=False)["success"] == 0.0
+    assert tracking_metrics(errors[:33], fell=False)["success"] == 1.0
+    assert tracking_metrics(errors[:33], fell=True)["success"] == 0.0
+
+
+def test_mpjpe_of_a_known_offset():
+    from mimic.eval.tracking import frame_error, tracking_metrics
+
+    ref = np.random.default_rng(0).normal(size=(10, 15, 3))
+    sim = ref + np.array([0.03, 0.0, 0.04])  # 5 cm at every joint and frame
+    assert tracking_metrics(frame_error(sim, ref), False)["mpjpe_mm"] == pytest.approx(50.0)
