@@ -7,8 +7,13 @@ Prints, from one run on one machine, env steps per second of
 3. the same env in a 2-worker gymnasium AsyncVectorEnv;
 4. pybullet 3.2.7's DeepMimic walk env (30 Hz policy, 8 substeps of 1/240 s, random actions
    within its action bounds), built directly because pybullet_envs/__init__ imports old gym;
+5. the batched env (mimic/envs/vector.py, `--num-envs` characters in one process) with each
+   of `--threads` MuJoCo threads, against its physics bound: mujoco.rollout of the same model
+   from the very states and controls of that run (N slots × 8 substeps per env step, nothing
+   else), on the same number of threads;
 and the ratios the targets are stated in, with the parallel speed-up two processes of plain
-Python work get at the same time (shared machines rarely offer both cores).
+Python work get at the same time (shared machines rarely offer both cores). The load average
+comes first: other work on the machine moves every figure.
 Run: .venv/bin/python bench/env_throughput.py
 """
 
@@ -20,6 +25,7 @@ import types
 
 import gymnasium as gym
 import mujoco
+import mujoco.rollout
 import numpy as np
 
 import mimic.envs  # noqa: F401  (registers the ids)
@@ -75,6 +81,55 @@ def imitate_vector(steps: int, workers: int, seed: int) -> float:
     elapsed = time.perf_counter() - t0
     envs.close()
     return n * workers / elapsed
+
+
+def imitate_batched(steps: int, num_envs: int, nthread: int, seed: int) -> tuple[float, list]:
+    """Env steps/s of the batched env (all slots' steps count), and per step the slots'
+    mjSTATE_FULLPHYSICS states and controls at the start of its physics, for the bound."""
+    envs = gym.make_vec(
+        IMITATE_ID, num_envs=num_envs, vectorization_mode="vector_entry_point", nthread=nthread
+    )
+    envs.reset(seed=seed)
+    envs.action_space.seed(seed)
+    n = max(1, steps // num_envs)
+    actions = [envs.action_space.sample() for _ in range(n)]
+    t0 = time.perf_counter()
+    for a in actions:
+        envs.step(a)
+    elapsed = time.perf_counter() - t0
+    model, scratch = envs.engine.model, mujoco.MjData(envs.engine.model)
+    spec, full = mujoco.mjtState.mjSTATE_INTEGRATION, mujoco.mjtState.mjSTATE_FULLPHYSICS
+    size = mujoco.mj_stateSize(model, full)
+
+    def physics_state(row):
+        out = np.empty(size)
+        mujoco.mj_setState(model, scratch, row, spec)
+        mujoco.mj_getState(model, scratch, out, full)
+        return out
+
+    targets = envs.engine._actions.hinge_targets
+    envs.reset(seed=seed)
+    recorded = []
+    for a in actions:
+        state = np.stack([physics_state(row) for row in envs.batch.state])
+        recorded.append((state, np.stack([targets(x) for x in a])))
+        envs.step(a)
+    envs.close()
+    return n * num_envs / elapsed, recorded, model
+
+
+def rollout_bound(model, recorded: list, nthread: int, substeps: int) -> float:
+    """Env steps/s of mujoco.rollout alone over the recorded states: one call per env step."""
+    n = recorded[0][0].shape[0]
+    data = [mujoco.MjData(model) for _ in range(max(1, nthread))]
+    total = 0.0
+    with mujoco.rollout.Rollout(nthread=nthread if nthread > 1 else 0) as pool:
+        for state, ctrl in recorded:
+            control = np.repeat(ctrl[:, None, :], substeps, axis=1)
+            t0 = time.perf_counter()
+            pool.rollout([model] * n, data, state, control, nstep=substeps)
+            total += time.perf_counter() - t0
+    return len(recorded) * n / total
 
 
 def _busy(n: int) -> float:
@@ -142,7 +197,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=4000)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--num-envs", type=int, default=16, help="slots of the batched env")
+    parser.add_argument("--threads", default="1,2", help="MuJoCo threads of the batched env")
     args = parser.parse_args()
+    print(
+        f"cores: {os.cpu_count()}, load average: {', '.join(f'{x:.2f}' for x in os.getloadavg())}"
+    )
 
     single, recorded, env = imitate_single(args.steps, args.seed)
     step_rate, bound = physics_bound(env, recorded)
@@ -164,7 +224,19 @@ def main() -> None:
     print(f"env time / physics time           {bound / single:6.2f}    (target <= 1.25)")
     print(f"2-worker vector / one process     {vector / single:6.2f}x   (target >= 1.8)")
     print(f"2 processes of plain Python work  {capacity:6.2f}x   (what the machine allows now)")
-    print(f"cores: {os.cpu_count()}, load average: {os.getloadavg()[0]:.2f}")
+    print()
+    print(
+        f"batched env, {args.num_envs} slots        env steps/s   rollout bound   env/bound"
+        "   / 1 process"
+    )
+    for nthread in (int(x) for x in args.threads.split(",")):
+        rate, states, model = imitate_batched(args.steps, args.num_envs, nthread, args.seed)
+        bound = rollout_bound(model, states, nthread, env.substeps)
+        print(
+            f"  nthread {nthread:<2}                  {rate:11,.0f}   {bound:13,.0f}"
+            f"   {bound / rate:9.2f}   {rate / single:10.2f}x"
+        )
+    print(f"load average now: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
 if __name__ == "__main__":

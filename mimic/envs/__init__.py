@@ -6,6 +6,9 @@ registers them; make one with `gymnasium.make(ID, motion=NAME_OR_PATH, **options
 - mimic/HumanoidHeadingAMP-v0   AMP + target heading and speed (HumanoidHeadingAMPEnv)
 - mimic/SimEnv-v0               a learned dynamics ensemble in place of MuJoCo (mimic.offline)
 
+The three humanoid ids also make batched envs, N characters in one process (vector.py):
+`gymnasium.make_vec(ID, num_envs=N, vectorization_mode="vector_entry_point", **options)`.
+
 See README.md in this folder for the observation, action, physics, resets and info keys.
 """
 
@@ -31,10 +34,16 @@ _ENTRY_POINTS = {
     HEADING_AMP_ID: "mimic.envs.heading:HumanoidHeadingAMPEnv",
     "mimic/SimEnv-v0": "mimic.offline.sim_env:SimEnv",  # a learned model (issue 10)
 }
+# N characters in one process (vector.py): gymnasium.make_vec(ID, num_envs=N)
+_VECTOR_ENTRY_POINTS = {
+    IMITATE_ID: "mimic.envs.vector_tasks:ImitateVectorEnv",
+    AMP_ID: "mimic.envs.vector_tasks:AMPVectorEnv",
+    HEADING_AMP_ID: "mimic.envs.vector_tasks:HeadingAMPVectorEnv",
+}
 for _id, _entry in _ENTRY_POINTS.items():
     if _id not in registry:
         # The env ends episodes itself (horizon -> truncated), so no TimeLimit wrapper.
-        register(id=_id, entry_point=_entry)
+        register(id=_id, entry_point=_entry, vector_entry_point=_VECTOR_ENTRY_POINTS.get(_id))
 
 __all__ = [
     "AMP_ID",

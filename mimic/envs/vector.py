@@ -1,0 +1,360 @@
+"""Batched humanoid envs: N characters of one env id in one process, as a Gymnasium VectorEnv
+(`gymnasium.make_vec(ID, num_envs=N, vectorization_mode="vector_entry_point")`).
+
+Same numbers as N single envs: the physics of all N is MuJoCo's `mujoco.batch.Batch`, which
+keeps each slot as its mjSTATE_INTEGRATION row and steps the rows on its C thread pool with
+results bit-identical to mj_step on one MjData per slot (`mujoco.rollout` is not: it hands
+back mjSTATE_FULLPHYSICS, without the solver's warm start, so the next step would start the
+constraint solver elsewhere). One `rollout` call per control step runs the `substeps` mj_steps
+and records the sensors after each (the fall contacts of the state each substep started
+from); `forward` to mjSTAGE_VEL then gives the kinematics, COM and velocity sensors of the
+new state that the single env computes with mj_kinematics, mj_comPos, mj_comVel,
+mj_sensorVel. The per-step math is step_kernel's, looped over the slots in compiled code
+(vector_kernel.py). Resets, set_state and the heading goal's redraws are per slot: a slot is
+reset by one single env of the same options (`engine`) seeded with that slot's generator,
+and its state taken over as `get_state()` gives it.
+
+Autoreset: AutoresetMode.SAME_STEP, as SyncVectorEnv's (and as mimic/learn/env_slots.py
+resets): a slot whose episode ends is reset within the same step(); the returned observation
+and top-level info are the new episode's, `info["final_obs"]` and `info["final_info"]` (with
+their masks) the ended one's.
+"""
+
+import json
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import mujoco
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from mujoco import batch as mjbatch
+
+from mimic.envs import step_kernel as sk
+from mimic.envs import termination
+from mimic.envs import vector_kernel as vk
+from mimic.envs.amp_features import POSE_BLOCK, TRANSITION_SIZE, VEL_BLOCK
+from mimic.envs.base import HumanoidEnv
+from mimic.eval.pose_error import MISSING_STEP_COST
+
+BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+_NUMBER = 1  # Batch.warning[..., w] is (lastinfo, number)
+
+
+class HumanoidVectorEnv(VectorEnv):
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+    env_class: type[HumanoidEnv] = HumanoidEnv
+
+    def __init__(self, num_envs: int = 1, nthread: int = 1, **kwargs):
+        """num_envs slots of env_class(**kwargs); nthread: MuJoCo threads, the caller's
+        included (0: all CPUs). Not for kinematic replays or rendering (use the single env)."""
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+            raise ValueError(f"num_envs must be a positive int, got {num_envs!r}")
+        if kwargs.get("kinematic") or kwargs.get("render_mode") is not None:
+            raise ValueError("the batched env neither replays kinematically nor renders")
+        self.engine = e = self.env_class(**kwargs)
+        self.num_envs = n = num_envs
+        self.render_mode = None
+        self.single_observation_space = e.observation_space
+        self.single_action_space = e.action_space
+        self.observation_space = batch_space(e.observation_space, n)
+        self.action_space = batch_space(e.action_space, n)
+        self.substeps, self.dt = e.substeps, e.control_dt
+        self.motion = e.motion
+
+        self.batch = b = mjbatch.Batch(e.model, n, nthread)
+        self._ctrl, self._qpos, self._qvel = b.bind("ctrl"), b.bind("qpos"), b.bind("qvel")
+        derived = ("xpos", "xipos", "xmat", "sensordata", "subtree_com")
+        self._derived = [b.bind(name) for name in derived]
+        self._sensordata = self._derived[3]
+        m = e.model
+        fall = [f"fall_{e.character.skeleton.joints[j].name}" for j in e.fall_bodies]
+        ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name) for name in fall]
+        self._fall = m.sensor_adr[ids].astype(np.int64)  # the fall bodies' contact counts
+        self._fall_ones = np.ones(len(self._fall))
+        self._rec = {"sensordata": np.empty((n, self.substeps, m.nsensordata))}
+
+        sim = e._sim  # the constants of the per-step kernels (body ids, AMP layout, ...)
+        self._sim = sim
+        j = sim.joint_pos.shape[0]
+        self.joint_pos, self.body_pos = np.zeros((n, j, 3)), np.zeros((n, j, 3))
+        self.body_rot = np.zeros((n, j, 3, 3))
+        self.body_vel, self.body_angvel = np.zeros((n, j, 3)), np.zeros((n, j, 3))
+        self.local_rot, self.local_angvel = np.zeros((n, j - 1, 3, 3)), np.zeros((n, j - 1, 3))
+        self.root_vel, self.misc = np.zeros((n, 3)), np.zeros((n, sk.MISC_SIZE))
+
+        # per slot: episode bookkeeping, as HumanoidEnv keeps it for its one character
+        self._rngs: list[np.random.Generator | None] = [None] * n
+        self._refs: list = [None] * n
+        self._t0, self._k, self._cycle = np.zeros(n), np.zeros(n, np.int64), np.zeros(n, np.int64)
+        self._offset = np.zeros((n, 3))
+        self._amp_cur = np.zeros(POSE_BLOCK + VEL_BLOCK)
+        self._amp_prev = np.zeros((n, POSE_BLOCK + VEL_BLOCK))
+        self._amp_prev_heading = np.zeros(n)
+        h = e.horizon_steps
+        self._metrics = e.episode_metrics
+        if self._metrics:
+            self._dtw = np.full((n, h + 2, h + 2), np.inf)
+            self._dtw[:, 0, 0] = 0.0
+            self._dtw_samples = np.zeros((n, 2, h + 1, j, 3))
+            self._aligned = np.zeros(n)
+        self._cost = np.zeros(n)
+        self._last_obs = np.zeros(self.observation_space.shape, dtype=np.float32)
+        self._started = False
+
+    # -- hooks for the concrete envs (the single env's _reward/_task_step/_goal, batched) ----
+
+    def _load_task(self, i: int, state: Mapping[str, Any]) -> None:
+        """Slot i's goal from a single env's get_state()."""
+
+    def _task_state(self, i: int) -> dict[str, Any]:
+        return {}
+
+    def _task_step(self, com_before: np.ndarray, fallen: np.ndarray) -> dict[str, np.ndarray]:
+        return {}
+
+    def _goal(self) -> np.ndarray:
+        return np.zeros((self.num_envs, 0))
+
+    def _reward(self, fallen, rows, task) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+        raise NotImplementedError
+
+    # -- episodes --------------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | Sequence[int | None] | None = None, options=None):
+        """Seeds as SyncVectorEnv's: an int s gives slot i the seed s + i, a list one per slot
+        (None: continue that slot's generator). options go to every slot's reset, but
+        `reset_mask` (a bool array), which picks the slots to reset."""
+        n = self.num_envs
+        seeds = [seed + i for i in range(n)] if isinstance(seed, int) else seed
+        seeds = [None] * n if seeds is None else list(seeds)
+        if len(seeds) != n:
+            raise ValueError(f"need {n} seeds, got {len(seeds)}")
+        options = dict(options or {})
+        mask = np.asarray(options.pop("reset_mask", np.ones(n, bool)), dtype=bool)
+        if mask.shape != (n,):
+            raise ValueError(f"reset_mask must have shape ({n},)")
+        if not self._started and not mask.all():
+            raise ValueError("the first reset must reset every slot")
+        self._started = True
+        obs = self._last_obs.copy()
+        infos: dict[str, Any] = {}
+        for i in np.flatnonzero(mask):
+            obs[i], info = self._reset_slot(int(i), seeds[i], options or None)
+            infos = self._add_info(infos, info, int(i))
+        self._last_obs = obs
+        return obs.copy(), infos
+
+    def _reset_slot(self, i: int, seed: int | None = None, options=None):
+        e = self.engine
+        e.np_random = self._rngs[i]  # continue slot i's stream (None: from entropy, as a new env)
+        obs, info = e.reset(seed=seed, options=options)
+        self._rngs[i] = e.np_random
+        self._load(i)
+        return obs, info
+
+    def _load(self, i: int) -> None:
+        """Take over the engine's episode as slot i."""
+        e = self.engine
+        state = e.get_state()
+        self.batch.state[i] = state["physics"]
+        self.batch.warning[i] = 0  # as mj_resetData leaves them; the env reads one counter
+        self.batch.warning[i, BADQACC, _NUMBER] = state["badqacc"]
+        self._refs[i] = e._ref  # its per-step values do not depend on who asks
+        self._t0[i], self._k[i], self._cycle[i] = state["t0"], state["k"], state["cycle"]
+        self._offset[i] = state["offset"]
+        self._amp_prev[i] = state["amp_prev"]
+        self._amp_prev_heading[i] = state["amp_prev_heading"]
+        self.misc[i] = e._sim.misc  # the COM the next step's task reward starts from
+        if self._metrics:
+            m = state["k"] + 2
+            self._dtw[i, :m, :m] = state["dtw"]
+            self._dtw_samples[i, :, : m - 1] = state["dtw_samples"]
+            self._aligned[i] = state["aligned_cost"]
+        self._load_task(i, state)
+
+    def get_state(self, i: int) -> dict[str, Any]:
+        """Slot i's running episode in HumanoidEnv.get_state()'s format (a single env can
+        set_state it), plus "np_random": the slot generator's state as JSON."""
+        ref, k = self._refs[i], int(self._k[i])
+        if ref is None:
+            raise RuntimeError("call reset() before get_state()")
+        state = {
+            "physics": self.batch.state[i].copy(),
+            "badqacc": int(self.batch.warning[i, BADQACC, _NUMBER]),
+            "t0": ref.t0,
+            "heading": ref.heading_angle,
+            "k": k,
+            "cycle": int(self._cycle[i]),
+            "offset": self._offset[i].copy(),
+            "amp_prev": self._amp_prev[i].copy(),
+            "amp_prev_heading": float(self._amp_prev_heading[i]),
+            "np_random": json.dumps(self._rngs[i].bit_generator.state),
+            **self._task_state(i),
+        }
+        if self._metrics:
+            state["dtw"] = self._dtw[i, : k + 2, : k + 2].copy()
+            state["dtw_samples"] = self._dtw_samples[i, :, : k + 1].copy()
+            state["aligned_cost"] = float(self._aligned[i])
+        return state
+
+    def set_state(self, i: int, state: Mapping[str, Any]) -> None:
+        """Continue in slot i the episode of get_state() (of this env or of a single env)."""
+        self.engine.set_state(state)
+        self._load(i)
+        if "np_random" in state:
+            rng = np.random.default_rng()
+            rng.bit_generator.state = json.loads(state["np_random"])
+            self._rngs[i] = rng
+
+    # -- step ------------------------------------------------------------------------------------
+
+    def step(self, actions):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(actions, dtype=float)
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"actions must have shape {self.action_space.shape}, got {a.shape}")
+        if not np.isfinite(a).all():
+            raise ValueError("actions contain NaN or infinite values")
+        acts = self.engine._actions
+        vk.targets(a, acts.mean, acts.half_range, acts._sph[:, 0], acts._rev, self._ctrl)
+        com_before = self.misc[:, sk.MISC_COM : sk.MISC_COM + 3].copy()
+        fallen = self._physics()
+        self._read()
+        e = self.engine
+        valid = (self.batch.warning[:, BADQACC, _NUMBER] == 0) & (
+            self.misc[:, sk.MISC_PEAK_VELOCITY] <= termination.VELOCITY_LIMIT
+        )
+        self._k += 1
+        k = self._k
+        t = self._t0 + k * self.dt
+        # this step's reference rows: a look-up per slot (a new chunk of steps now and then)
+        rows = np.stack([ref.row(int(s)) for ref, s in zip(self._refs, k, strict=True)])
+        if self.motion.is_cyclic:  # at a cycle wrap, re-sync the reference root's x, z
+            cycle = np.floor(t / self.motion.duration).astype(np.int64)
+            for i in np.flatnonzero(cycle != self._cycle):
+                base = rows[i, sk.REF_ROOT_POS : sk.REF_ROOT_POS + 3]
+                root = self.misc[i, sk.MISC_ROOT : sk.MISC_ROOT + 3]
+                self._offset[i, [0, 2]] = root[[0, 2]] - base[[0, 2]]
+            self._cycle = cycle
+
+        task = self._task_step(com_before, fallen)
+        amp_obs = np.empty((self.num_envs, TRANSITION_SIZE), dtype=np.float32)
+        sim = self._sim
+        vk.amp_transitions(
+            self.joint_pos, self.body_pos, self.body_rot, self.body_angvel, self.local_rot,
+            self.local_angvel, self.root_vel, self._qpos[:, sim.revolute_qpos],
+            self._qvel[:, sim.revolute_dof], self.misc, sim.local_root_amp, *sim._amp,
+            sim.turned, self._amp_cur, self._amp_prev, self._amp_prev_heading, amp_obs,
+        )  # fmt: skip
+        reward, terms = self._reward(fallen, rows, task)
+        clip_end = np.zeros(self.num_envs, bool)
+        if e.end_at_clip_end and not self.motion.is_cyclic:
+            clip_end = t >= self.motion.duration - 1e-9
+        strayed = np.zeros(self.num_envs, bool)
+        if self._metrics:
+            vk.dtw_steps(
+                self._dtw, self._dtw_samples, k, self.joint_pos, rows, self._offset,
+                self._aligned, self._cost,
+            )  # fmt: skip
+            if e.pose_termination is not None:
+                strayed = self._cost > e.pose_termination
+        terminated = fallen | ~valid | clip_end | strayed
+        truncated = (k >= e.horizon_steps) & ~terminated
+
+        info = {
+            "time": t,
+            "phase": self._phase(t),
+            "valid": valid,
+            "fallen": fallen,
+            "amp_obs": amp_obs,
+            **terms,
+        }
+        obs = self._observation(t)
+        ended = terminated | truncated
+        infos = {}
+        for key, value in info.items():
+            infos[key], infos[f"_{key}"] = value, np.ones(self.num_envs, bool)
+        if ended.any():
+            infos = self._autoreset(obs, info, ended, infos)
+        self._last_obs = obs
+        return obs.copy(), reward, terminated, truncated, infos
+
+    def _physics(self) -> np.ndarray:
+        """All slots' substeps; whether each touched the ground with a fall body."""
+        b = self.batch
+        rows, warnings = b.state.copy(), b.warning.copy()
+        rec = b.rollout(self.substeps, record=("sensordata",), out=self._rec)["sensordata"]
+        fallen = ((rec[:, :, self._fall] @ self._fall_ones) > 0.0).any(axis=1)
+        # A rollout stops a slot whose warning counters rise, mj_step goes on (after e.g. a bad
+        # qvel it resets the state): those slots again, one mj_step at a time, as the single env.
+        risen = (b.warning[:, :, _NUMBER] > warnings[:, :, _NUMBER]).any(axis=1)
+        for i in np.flatnonzero(risen):
+            b.state[i], b.warning[i] = rows[i], warnings[i]
+            hit = False
+            for _ in range(self.substeps):
+                b.step(ids=[i], nstep=1)
+                hit = hit or self._sensordata[i, self._fall] @ self._fall_ones > 0.0
+            fallen[i] = hit
+        b.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+        return fallen
+
+    def _read(self) -> None:
+        sim = self._sim
+        vk.read_states(
+            *self._derived, self._qvel,
+            sim.body_ids, sim.parents, sim.velocity_sensors, sim.root_dof, sim.mass_fraction,
+            self.joint_pos, self.body_pos, self.body_rot, self.body_vel, self.body_angvel,
+            self.local_rot, self.local_angvel, self.root_vel, self.misc,
+        )  # fmt: skip
+
+    def _phase(self, t: np.ndarray) -> np.ndarray:
+        length = self.motion.duration
+        if self.motion.is_cyclic:
+            return (t - np.floor(t / length) * length) / length
+        return np.minimum(np.maximum(t, 0.0), length) / length
+
+    def _observation(self, t: np.ndarray) -> np.ndarray:
+        e = self.engine
+        obs = np.empty(self.observation_space.shape, dtype=np.float32)
+        start = 1 if e.phase_input else 0
+        if e.phase_input:
+            obs[:, 0] = self._phase(t)
+        vk.observations(
+            self.joint_pos, self.body_pos, self.body_rot, self.body_vel, self.body_angvel,
+            self.misc, e.world_root, obs, start,
+        )  # fmt: skip
+        if e.goal_size:
+            obs[:, -e.goal_size :] = self._goal()
+        space = self.single_observation_space
+        return np.minimum(np.maximum(obs, space.low), space.high)
+
+    def _autoreset(self, obs, info, ended, infos) -> dict[str, Any]:
+        """SAME_STEP: ended slots' last step into final_obs/final_info, then reset them."""
+        final = {}
+        for key, value in info.items():
+            last, kept = np.zeros_like(value), value.copy()
+            last[ended], kept[ended] = value[ended], 0
+            final[key], final[f"_{key}"] = last, ended.copy()
+            infos[key], infos[f"_{key}"] = kept, ~ended  # the resets' info fills these in
+        if self._metrics:  # the episode metrics of the ended slots (HumanoidEnv.step)
+            n = self._k + 1
+            d = self._dtw[np.arange(self.num_envs), n, n]
+            missing = MISSING_STEP_COST * np.maximum(0, self.engine._dtw_size - n)
+            final["dtw_cost"] = np.where(ended, d + missing, 0.0)
+            final["pose_error"] = np.where(ended, self._aligned / n, 0.0)
+            final["_dtw_cost"], final["_pose_error"] = ended.copy(), ended.copy()
+        final_obs = np.full(self.num_envs, None, dtype=object)
+        for i in np.flatnonzero(ended):
+            final_obs[i] = obs[i].copy()
+            obs[i], reset_info = self._reset_slot(int(i))
+            infos = self._add_info(infos, reset_info, int(i))
+        for key in [k for k in info if not infos[f"_{k}"].any()]:  # every slot ended
+            del infos[key], infos[f"_{key}"]
+        infos["final_obs"], infos["_final_obs"] = final_obs, ended.copy()
+        infos["final_info"], infos["_final_info"] = final, ended.copy()
+        return infos
+
+    def close_extras(self, **kwargs) -> None:
+        self.engine.close()
