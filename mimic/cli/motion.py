@@ -1,4 +1,5 @@
-"""`mimic motion inspect|render`: facts about a clip, and its kinematic playback as MP4."""
+"""`mimic motion inspect|render|import|export`: facts about a clip, its kinematic playback as
+MP4, a BVH file retargeted into a clip (with a quality report), and a clip as BVH."""
 
 import argparse
 import json
@@ -30,6 +31,36 @@ def register(sub: argparse._SubParsersAction) -> None:
     render.add_argument("--shadows", action="store_true", help="shadows (~4x slower on CPU)")
     render.add_argument("--reflections", action="store_true", help="floor reflections")
     render.set_defaults(func=_render)
+
+    imp = cmds.add_parser("import", help="retarget a BVH file onto the humanoid as a clip")
+    imp.add_argument("file", help="a .bvh file")
+    imp.add_argument(
+        "-o", "--out", required=True, help="output clip (.txt); the report goes beside"
+    )
+    imp.add_argument(
+        "--skeleton",
+        default="auto",
+        help="joint map: cmu, mixamo, lafan1, humanoid, auto (by joint names) or a MAP.yaml",
+    )
+    imp.add_argument("--fps", type=float, default=30.0, help="frame rate of the clip (default 30)")
+    imp.add_argument("--units", choices=["auto", "m", "cm", "mm", "in"], default="auto")
+    imp.add_argument("--up", choices=["auto", "x", "y", "z"], default="auto", help="source up axis")
+    imp.add_argument("--loop", choices=["auto", "wrap", "none"], default="auto")
+    imp.add_argument(
+        "--no-cleanup",
+        action="store_true",
+        help="keep the retargeted motion as it is: no grounding, contact pinning or lifting",
+    )
+    imp.add_argument(
+        "--no-pd-check", action="store_true", help="skip the open-loop PD-tracking check (MuJoCo)"
+    )
+    imp.set_defaults(func=_import)
+
+    export = cmds.add_parser("export", help="write a clip in another format")
+    export.add_argument("file", help="clip file, or a shipped clip's name")
+    export.add_argument("--format", choices=["bvh"], default="bvh")
+    export.add_argument("-o", "--out", required=True, help="output file (.bvh)")
+    export.set_defaults(func=_export)
 
 
 def _load(name: str) -> Motion:
@@ -109,4 +140,64 @@ def _render(args: argparse.Namespace) -> int:
         f"wrote {result['path']} ({result['frames']} frames, {result['width']}x"
         f"{result['height']}, {result['bytes'] / 1024:.0f} KiB)"
     )
+    return 0
+
+
+def _open_loop_tracking(clip) -> dict:
+    import mimic.envs  # noqa: F401  (registers the mimic/ ids)
+    from mimic.envs.pd_tracking import open_loop_tracking
+
+    return open_loop_tracking(clip)
+
+
+def _import(args: argparse.Namespace) -> int:
+    from mimic.cli import CommandError
+    from mimic.motion.bvh_import import MAX_FPS, import_bvh, write_import
+
+    if not 1.0 <= args.fps <= MAX_FPS:
+        raise CommandError(f"--fps must be between 1 and {MAX_FPS:g}, got {args.fps:g}")
+    try:
+        text, report = import_bvh(
+            args.file,
+            skeleton=args.skeleton,
+            fps=args.fps,
+            units=args.units,
+            up=args.up,
+            loop=args.loop,
+            cleanup=not args.no_cleanup,
+            pd_check=None if args.no_pd_check else _open_loop_tracking,
+        )
+    except MotionFormatError as e:
+        raise CommandError(str(e)) from None
+    report_file = write_import(args.out, text, report)
+    src, clip, err = report["source"], report["clip"], report["position_error_m"]
+    skate, feet = report["feet"]["skate_cm_per_frame"], report["feet"]
+    print(
+        f"wrote {args.out} ({clip['frames']} frames, {clip['duration_s']} s, loop {clip['loop']})"
+        f" and {report_file}"
+    )
+    print(
+        f"source: {src['joints']} joints, map {src['skeleton_map']}, units {src['units']}, "
+        f"up {src['up']}, scale {src['scale']}"
+    )
+    print(
+        f"position error {err['mean']:.3f} m mean, {err['max']:.3f} m max; foot skate "
+        f"{skate['mean']:.2f} cm/frame; penetration {feet['penetration_cm']} cm"
+    )
+    pd = report["pd_tracking"]
+    if pd is not None:
+        print(
+            f"open-loop PD tracking: {pd['time_to_fall_s']:.2f} s to fall "
+            f"(of {pd['horizon_s']} s), pose error {pd['pose_error_m']:.3f} m"
+        )
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from mimic.atomic import write_atomic
+    from mimic.motion.bvh_export import clip_to_bvh
+
+    motion = _load(args.file)
+    write_atomic(args.out, clip_to_bvh(motion))
+    print(f"wrote {args.out} ({motion.num_frames} frames of {motion.name}, humanoid3d skeleton)")
     return 0
