@@ -5,7 +5,7 @@ For each setting (env options contact_solref, contact_solimp), in one run:
   of 20 s): the deepest ground contact per step with contact (median, 90th percentile, max, mm)
   and the root's height against the reference's (mean, mm);
 - the walk controller's own figures on that ground (falls of 8, pose error m): it was trained
-  on the default ground;
+  on the soft ground;
 - the AMP root-height cue: the mean root height of those steps' AMP features against the
   clip's expert features, in expert standard deviations;
 - the first control step after a reference-state start, with the PD targets of the reference
@@ -39,9 +39,9 @@ def setting(solref: tuple[float, float], solimp: tuple[float, float, float]) -> 
 
 
 SETTINGS = {
-    "default (0.02, 1; 0.9 0.95)": setting((0.02, 1.0), (0.9, 0.95, 0.001)),
+    "soft (0.02, 1; 0.9 0.95)": setting((0.02, 1.0), (0.9, 0.95, 0.001)),  # MuJoCo's default
     "medium (0.01, 1; 0.95 0.99)": setting((0.01, 1.0), (0.95, 0.99, 0.001)),
-    "stiff (0.0084, 1; 0.99 0.99)": setting((0.0084, 1.0), (0.99, 0.99, 0.001)),
+    "stiff (2/240, 1; 0.99 0.99)": setting((2 / 240, 1.0), (0.99, 0.99, 0.001)),  # the env's
 }
 WALK_POLICY = Path(__file__).parents[1] / "policies" / "walk.pt"
 

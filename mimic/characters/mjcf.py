@@ -30,10 +30,18 @@ FRICTION = 0.9 * 0.9
 TIMESTEP = 1.0 / 240.0
 HINGE_AXES = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}
 # Contact softness of every geom: MuJoCo's solref (time constant s, damping ratio) and the first
-# three numbers of solimp (d0, dwidth, width m). mimic/envs/README.md ("Contact") gives the
-# settings measured (bench/contact.py) and why these.
-CONTACT_SOLREF = (0.02, 1.0)
-CONTACT_SOLIMP = (0.9, 0.95, 0.001)
+# three numbers of solimp (d0, dwidth, width m). The default comes as near DeepMimic's rigid
+# contact as MuJoCo allows: the shortest time constant it takes, two physics steps (it raises
+# shorter ones to that), critical damping, impedance 0.99. mimic/envs/README.md ("Contact")
+# gives the settings measured against MuJoCo's own default (bench/contact.py) and why this.
+CONTACT_SOLIMP = (0.99, 0.99, 0.001)
+# MuJoCo's default, which every run had before 2026-12-18: what a stored config without
+# contact settings (an older checkpoint or policy file) was trained on
+SOFT_SOLREF, SOFT_SOLIMP = (0.02, 1.0), (0.9, 0.95, 0.001)
+
+
+def default_solref(timestep: float) -> tuple[float, float]:
+    return (2.0 * timestep, 1.0)
 
 
 def contact_params(name: str, value, size: int, timestep: float) -> tuple[float, ...]:
@@ -118,7 +126,7 @@ def build_mjcf(skeleton: Skeleton, timestep: float = TIMESTEP) -> str:
         "geom",
         friction=f"{FRICTION:.9g} 0.005 0.0001",
         condim="3",
-        solref=_fmt(CONTACT_SOLREF),
+        solref=_fmt(default_solref(timestep)),
         solimp=_fmt((*CONTACT_SOLIMP, 0.5, 2)),  # MuJoCo's default midpoint and power
     )
 

@@ -24,7 +24,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import EzPickle
 
-from mimic.characters.mjcf import CONTACT_SOLIMP, CONTACT_SOLREF, TIMESTEP, contact_params
+from mimic.characters.mjcf import CONTACT_SOLIMP, TIMESTEP, contact_params, default_solref
 from mimic.envs import step_kernel, termination
 from mimic.envs.action import ActionMap
 from mimic.envs.amp_features import POSE_BLOCK, TRANSITION_SIZE, VEL_BLOCK
@@ -85,7 +85,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         render_height: int = 480,
         render_ghost: bool = False,
         pose_termination: float | None = None,
-        contact_solref: Iterable[float] = CONTACT_SOLREF,
+        contact_solref: Iterable[float] | None = None,
         contact_solimp: Iterable[float] = CONTACT_SOLIMP,
     ):
         EzPickle.__init__(
@@ -149,7 +149,8 @@ class HumanoidEnv(gym.Env, EzPickle):
         self.model = self.character.model
         m = self.model
         # every geom the same: MuJoCo mixes a contact's two geoms' values (docs: solmix)
-        m.geom_solref[:] = contact_params("contact_solref", contact_solref, 2, self.timestep)
+        solref = default_solref(self.timestep) if contact_solref is None else contact_solref
+        m.geom_solref[:] = contact_params("contact_solref", solref, 2, self.timestep)
         m.geom_solimp[:, :3] = contact_params("contact_solimp", contact_solimp, 3, self.timestep)
         self.data = mujoco.MjData(m)
         self._ground = built.ground_geom

@@ -29,7 +29,7 @@ from pydantic import (
 )
 
 from mimic.errors import field_error
-from mimic.learn.env_config import AMP_ENV_IDS, EnvConfig
+from mimic.learn.env_config import AMP_ENV_IDS, STORED, EnvConfig
 from mimic.learn.memory import MAX_JOB_MEMORY_VAR, max_job_memory_bytes, memory_estimate
 
 # Upper bounds on sizes: far above what a run on one machine uses (DeepMimic: 4096 samples per
@@ -47,18 +47,22 @@ class _Strict(BaseModel):
 
 
 # validation context of a config read back from a checkpoint or policy file (STORED_CONFIG)
-STORED = "stored"
 STORED_CONFIG = {STORED: True}
 
 
 def existing_source(value: str) -> str:
     """A run directory with a checkpoint, or a file (checked here; its content at run time)."""
     path = Path(value)
-    if path.is_dir():
-        if not (path / "checkpoints" / "latest").is_file():
-            raise ValueError(f"{value}: run directory has no checkpoint (checkpoints/latest)")
-    elif not path.is_file():
-        raise ValueError(f"{value}: neither a run directory nor a checkpoint file")
+    try:
+        if path.is_dir():
+            if not (path / "checkpoints" / "latest").is_file():
+                raise ValueError(f"{value}: run directory has no checkpoint (checkpoints/latest)")
+        elif not path.is_file():
+            raise ValueError(f"{value}: neither a run directory nor a checkpoint file")
+    except OSError as e:  # a name the file system cannot look up (too long, say)
+        raise ValueError(
+            f"{value[:200]}: not a path that can be looked up ({e.strerror})"
+        ) from None
     return value
 
 
@@ -109,6 +113,18 @@ class RolloutConfig(_Strict):
     )
     num_workers: int = Field(
         0, ge=0, le=256, description="worker processes for the envs; 0 steps them in this process"
+    )
+    batched_env: bool = Field(
+        True,
+        description="humanoid envs: step each group's slots as the rows of one batched env "
+        "(mimic/envs/vector.py; the same samples as one env per slot, faster)",
+    )
+    env_threads: int = Field(
+        0,
+        ge=0,
+        le=256,
+        description="MuJoCo threads of each group's batched env, its caller's included "
+        "(0: the CPUs shared out over the groups; never more than the CPUs)",
     )
     finish_episodes: bool = Field(
         False,
@@ -377,4 +393,6 @@ class EvaluateConfig(_Strict):
     video: bool = Field(False, description="also write clips/eval.mp4 of the first episode")
     _source_exists = field_validator("source")(existing_source)
     video_seconds: float = Field(10.0, gt=0, le=120)
-    name: str = Field("eval", pattern=r"^[A-Za-z0-9_.-]+$", description="record/clip name")
+    name: str = Field(
+        "eval", max_length=100, pattern=r"^[A-Za-z0-9_.-]+$", description="record/clip name"
+    )

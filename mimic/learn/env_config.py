@@ -22,7 +22,13 @@ from pydantic import (
     model_validator,
 )
 
-from mimic.characters.mjcf import CONTACT_SOLIMP, CONTACT_SOLREF, TIMESTEP, contact_params
+from mimic.characters.mjcf import (
+    CONTACT_SOLIMP,
+    SOFT_SOLIMP,
+    SOFT_SOLREF,
+    TIMESTEP,
+    contact_params,
+)
 from mimic.errors import field_error, prefixed
 from mimic.motion.library import validated_motion_name
 
@@ -46,6 +52,10 @@ def extra_env_ids() -> frozenset[str]:
     return frozenset(
         s.strip() for s in os.environ.get(EXTRA_ENV_IDS_VAR, "").split(",") if s.strip()
     )
+
+
+# validation context of a config read back from a checkpoint or policy file
+STORED = "stored"
 
 
 class _Strict(BaseModel):
@@ -118,10 +128,10 @@ class HumanoidOptions(EnvOptions):
     pose_termination: float | None = Field(
         None, gt=0, le=100, description="end the episode once a step's pose error exceeds this"
     )
-    contact_solref: tuple[float, float] = Field(
-        CONTACT_SOLREF,
+    contact_solref: tuple[float, float] | None = Field(
+        None,
         description="MuJoCo solref of every contact: time constant (s, at least 2 × timestep) "
-        "and damping ratio",
+        "and damping ratio; None: (2 × timestep, 1), the stiffest MuJoCo takes",
     )
     contact_solimp: tuple[float, float, float] = Field(
         CONTACT_SOLIMP, description="MuJoCo solimp of every contact: d0, dwidth (< 1), width (m)"
@@ -140,9 +150,20 @@ class HumanoidOptions(EnvOptions):
     def _motion_exists(cls, value: str) -> str:
         return validated_motion_name(value)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _stored_contact(cls, data: Any, info: ValidationInfo) -> Any:
+        """A stored config from before the contact settings ran on MuJoCo's default contact:
+        it keeps it (a resumed run, an older policy evaluated on what it was trained on)."""
+        if isinstance(data, dict) and (info.context or {}).get(STORED):
+            return {"contact_solref": SOFT_SOLREF, "contact_solimp": SOFT_SOLIMP, **data}
+        return data
+
     @field_validator("contact_solref", "contact_solimp")
     @classmethod
-    def _contact(cls, value: tuple[float, ...], info: ValidationInfo) -> tuple[float, ...]:
+    def _contact(cls, value: tuple[float, ...] | None, info: ValidationInfo):
+        if value is None:
+            return None
         timestep = info.data.get("timestep", TIMESTEP)
         return contact_params(info.field_name, value, len(value), timestep)
 
@@ -235,7 +256,7 @@ class EnvConfig(_Strict):
 
     @model_validator(mode="before")
     @classmethod
-    def _typed_options(cls, data: Any) -> Any:
+    def _typed_options(cls, data: Any, info: ValidationInfo) -> Any:
         """kwargs validated by the model of the env id, errors located under env.kwargs."""
         if not isinstance(data, dict):
             return data
@@ -255,7 +276,7 @@ class EnvConfig(_Strict):
         if isinstance(kwargs, EnvOptions):
             kwargs = kwargs.model_dump(exclude_unset=True)
         try:
-            typed = options.model_validate(kwargs)
+            typed = options.model_validate(kwargs, context=info.context)
         except ValidationError as e:
             raise prefixed(e, "kwargs") from None
         return {**data, "kwargs": typed}

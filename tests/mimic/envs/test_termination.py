@@ -120,3 +120,18 @@ def test_episode_metrics_equal_the_batch_dtw_of_the_episode():
     want = episode_metrics(np.array(sim), np.array(ref), buffer_size(2.0))
     assert info["dtw_cost"] == pytest.approx(want["dtw_cost"], rel=1e-9)
     assert info["pose_error"] == pytest.approx(want["pose_error"], rel=1e-9)
+
+
+def test_contact_is_the_stiffest_mujoco_takes_unless_given():
+    import gymnasium as gym
+
+    import mimic.envs  # noqa: F401
+
+    env = gym.make("mimic/HumanoidImitate-v0")
+    m = env.unwrapped.model
+    np.testing.assert_allclose(m.geom_solref, [[2 / 240, 1.0]] * m.ngeom)
+    np.testing.assert_allclose(m.geom_solimp[:, :3], [[0.99, 0.99, 0.001]] * m.ngeom)
+    soft = gym.make("mimic/HumanoidImitate-v0", contact_solref=(0.02, 1.0), timestep=1 / 120)
+    np.testing.assert_allclose(soft.unwrapped.model.geom_solref, [[0.02, 1.0]] * m.ngeom)
+    with pytest.raises(ValueError, match="below 2 × the physics step"):
+        gym.make("mimic/HumanoidImitate-v0", contact_solref=(0.005, 1.0))

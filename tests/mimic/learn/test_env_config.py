@@ -142,3 +142,30 @@ def test_an_option_the_run_refuses_exits_with_the_bad_config_status(tmp_path, ca
     assert run_job(tmp_path) == EXIT_BAD_CONFIG and run.read_result() is None
     out = capsys.readouterr().out
     assert "config error in env.kwargs:" in out and "no_such_body" in out
+
+
+def test_a_stored_config_without_contact_settings_keeps_the_soft_contact_it_ran_on():
+    from mimic.characters.mjcf import SOFT_SOLIMP, SOFT_SOLREF
+    from mimic.learn.config import STORED_CONFIG, TrainConfig
+
+    old = {"env": {"id": "mimic/HumanoidImitate-v0", "kwargs": {"motion": "walk"}}}
+    stored = TrainConfig.model_validate(old, context=STORED_CONFIG).env.kwargs
+    assert (stored.contact_solref, stored.contact_solimp) == (SOFT_SOLREF, SOFT_SOLIMP)
+    new = TrainConfig.model_validate(old).env.kwargs
+    assert new.contact_solref is None  # the env's default: (2 × timestep, 1)
+    # a run's own config, read back, keeps what it ran on
+    again = TrainConfig.model_validate(
+        TrainConfig.model_validate(old).model_dump(), context=STORED_CONFIG
+    )
+    assert again.env.kwargs.contact_solref is None
+
+
+def test_a_contact_time_constant_below_two_physics_steps_is_refused_at_its_field():
+    from pydantic import ValidationError
+
+    from mimic.learn.config import TrainConfig
+
+    bad = {"env": {"id": "mimic/HumanoidImitate-v0", "kwargs": {"contact_solref": [0.001, 1]}}}
+    with pytest.raises(ValidationError) as e:
+        TrainConfig.model_validate(bad)
+    assert e.value.errors()[0]["loc"][:3] == ("env", "kwargs", "contact_solref")
