@@ -1,18 +1,19 @@
-"""End-to-end training throughput on DeepMimic walk: samples/s of `mimic train` (rollouts and
-PPO updates) with the batched sampler, against the training code it replaced, in one run.
+"""End-to-end training throughput on DeepMimic walk: samples/s of the training loop (rollouts
+and PPO updates) on the batched-env sampler, against the sampler it replaced, in one run.
 
-The peer is the whole `mimic` package of commit BASE (the last one with the per-slot
-sampler), extracted from git and run as it was: in-process slots, one torch thread. Both
-paths train configs/deepmimic_walk.yaml as of BASE (the same algorithm and batch) for
-`--iterations` iterations, alternating `--repeats` times; the new path changes only the
-sampler settings (num_envs, num_workers, torch_threads). A run's rate is counted from its
-first metrics row to its last (startup and the first iteration excluded), and so is its CPU
-time per sample (all its processes, from /proc), printed beside it: on a loaded machine the
-wall-clock rate is mostly the share of the cores a run gets. Prints each run,
-the medians, the machine's load average, and last one JSON line.
+The old path is the whole `mimic` package of commit BASE (8 slots in the learner's process,
+one env per slot), extracted from git and run as it was; the new one is this tree. Each
+trains its own configs/deepmimic_walk.yaml (the same algorithm, batch and seed; the new one
+also says how many MuJoCo threads), in a child process, for `--iterations` iterations,
+alternating `--repeats` times. A child times every part of an iteration, the first iteration
+(startup, compilation) excluded, and reports per sample: env (the env's step and reset
+calls), forward (the policy's batched forwards), bookkeeping (the rest of the rollout: noise,
+shared arrays, episode ends), update (the learner's update), other (normaliser, metrics), and
+idle (core time no thread of the process used: CPUs x wall minus CPU time, per sample).
+Prints the load average first, each run, the medians, and last one JSON line.
 
-    .venv/bin/python bench/learn_throughput.py [--iterations 8] [--repeats 2]
-        [--num-envs 32] [--workers 2] [--threads 1]
+    .venv/bin/python bench/learn_throughput.py [--iterations 8] [--repeats 2] [--samples N]
+        [--new-set rollout.num_envs=16 ...]
 """
 
 import argparse
@@ -29,9 +30,10 @@ from pathlib import Path
 
 import yaml
 
-BASE = "4eac4d4"  # the per-slot sampler, with the one-policy-module fix
+BASE = "1f307c3"  # the batched policy forward over one env per slot (issue 17's "old" path)
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = "configs/deepmimic_walk.yaml"
+PARTS = ("env", "forward", "bookkeeping", "update", "other", "idle")
 
 
 def extract_base(dest: Path) -> Path:
@@ -45,94 +47,137 @@ def extract_base(dest: Path) -> Path:
     return dest
 
 
-def tree_cpu(pid: int) -> float:
-    """CPU seconds (user + system) of a process and all its descendants, from /proc."""
-    tick, total, stack = os.sysconf("SC_CLK_TCK"), 0.0, [pid]
-    while stack:
-        p = stack.pop()
+def child(config: Path, iterations: int) -> None:
+    """Train in this process with the `mimic` on PYTHONPATH, timing each part; print JSON."""
+    import gymnasium as gym
+
+    import mimic.learn.env_slots as slots
+    from mimic.jobs.rundir import RunDir
+    from mimic.learn.config import TrainConfig
+    from mimic.learn.train import Trainer
+
+    spent = dict.fromkeys(("env", "forward", "collect", "update"), 0.0)
+
+    def timed(fn, part):
+        def call(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[part] += time.perf_counter() - t0
+
+        return call
+
+    class TimedEnv(gym.Wrapper):  # the old path: one env per slot
+        step = timed(gym.Wrapper.step, "env")
+        reset = timed(gym.Wrapper.reset, "env")
+
+    make_env = slots.make_env
+    slots.make_env = lambda *a, **k: TimedEnv(make_env(*a, **k))
+    slots.batched_means = timed(slots.batched_means, "forward")
+    try:  # the new path: one batched env per group
+        from mimic.envs.vector import HumanoidVectorEnv
+
+        HumanoidVectorEnv.step = timed(HumanoidVectorEnv.step, "env")
+        HumanoidVectorEnv.reset = timed(HumanoidVectorEnv.reset, "env")
+    except ImportError:
+        pass
+
+    cfg = TrainConfig.model_validate(yaml.safe_load(config.read_text()))
+    with tempfile.TemporaryDirectory() as run:
+        trainer = Trainer(cfg, RunDir(Path(run)))
+        trainer.sampler.collect = timed(trainer.sampler.collect, "collect")
+        trainer.learner.update = timed(trainer.learner.update, "update")
         try:
-            fields = Path(f"/proc/{p}/stat").read_text().rsplit(")", 1)[1].split()
-            total += (int(fields[11]) + int(fields[12])) / tick
-            for task in Path(f"/proc/{p}/task").iterdir():
-                stack += [int(c) for c in (task / "children").read_text().split()]
-        except (FileNotFoundError, ProcessLookupError):
-            pass
-    return total
+            trainer.step()  # startup and compilation, not counted
+            for k in spent:
+                spent[k] = 0.0
+            samples, wall0, cpu0 = trainer.samples, time.perf_counter(), time.process_time()
+            for _ in range(iterations - 1):
+                trainer.step()
+            wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+            samples = trainer.samples - samples
+        finally:
+            trainer.close()
+    us = 1e6 / samples
+    parts = {
+        "env": spent["env"] * us,
+        "forward": spent["forward"] * us,
+        "bookkeeping": (spent["collect"] - spent["env"] - spent["forward"]) * us,
+        "update": spent["update"] * us,
+        "other": (wall - spent["collect"] - spent["update"]) * us,
+        "idle": (len(os.sched_getaffinity(0)) * wall - cpu) * us,
+    }
+    print(json.dumps({"samples_per_s": samples / wall, "cpu_us_per_sample": cpu * us, **parts}))
 
 
-def train_rate(
-    code: Path, cfg: Path, out: Path, overrides: list[str], iterations: int
-) -> dict[str, float]:
-    sets = [a for kv in overrides for a in ("--set", kv)]
-    cmd = [sys.executable, "-m", "mimic.cli", "train", str(cfg), "--out", str(out), "--quiet"]
+def run_child(code: Path, cfg: Path, iterations: int) -> dict[str, float]:
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--child", str(cfg), str(iterations)]
     env = {**os.environ, "PYTHONPATH": str(code)}
-    proc = subprocess.Popen([*cmd, *sets], env=env, cwd=code, stdout=subprocess.DEVNULL)
-    metrics, cpu = out / "metrics.jsonl", {}
-    while proc.poll() is None:  # the CPU of all its processes at its first and last row
-        rows = len(metrics.read_text().splitlines()) if metrics.exists() else 0
-        if rows in (1, iterations) and rows not in cpu:
-            cpu[rows] = tree_cpu(proc.pid)
-        time.sleep(0.05)
-    if proc.returncode != 0:
-        raise RuntimeError(f"{' '.join(cmd)} exited with {proc.returncode}")
-    rows = [json.loads(line) for line in metrics.read_text().splitlines()]
-    first, last = rows[0], rows[-1]
-    samples = last["samples"] - first["samples"]
-    later = rows[1:]
-    collect = sum(r["iteration_samples"] / r["samples_per_s"] for r in later)
-    total = sum(r["iteration_s"] for r in later)
-    return {"samples_per_s": samples / (last["wall_time"] - first["wall_time"]),
-            "rollout_s": collect / len(later), "update_s": (total - collect) / len(later),
-            "cpu_us_per_sample": (cpu[iterations] - cpu[1]) / samples * 1e6}  # fmt: skip
+    out = subprocess.run(cmd, env=env, cwd=code, check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def write_config(src: Path, dest: Path, samples: int | None, sets: list[str]) -> None:
+    doc = yaml.safe_load(src.read_text())
+    doc.update(eval_every=0, eval_episodes=0, max_wall_time_s=None)
+    if samples:
+        doc["rollout"]["samples_per_iter"] = samples
+    for item in sets:
+        key, value = item.split("=", 1)
+        *path, last = key.split(".")
+        node = doc
+        for k in path:
+            node = node.setdefault(k, {})
+        node[last] = yaml.safe_load(value)
+    dest.write_text(yaml.safe_dump(doc))
 
 
 def main() -> None:
+    if sys.argv[1:2] == ["--child"]:
+        child(Path(sys.argv[2]), int(sys.argv[3]))
+        return
     ap = argparse.ArgumentParser()
     ap.add_argument("--iterations", type=int, default=8)
     ap.add_argument("--repeats", type=int, default=2)
-    ap.add_argument("--num-envs", type=int, default=32)
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--threads", type=int, default=1, help="torch threads of the learner")
+    ap.add_argument("--samples", type=int, default=None, help="samples_per_iter of both")
+    ap.add_argument("--new-set", action="append", default=[], help="KEY=VALUE, new path only")
     args = ap.parse_args()
-    new = [f"rollout.num_envs={args.num_envs}", f"rollout.num_workers={args.workers}",
-           f"torch_threads={args.threads}"]  # fmt: skip
+    load_before = os.getloadavg()
+    print(f"load average {load_before[0]:.2f} {load_before[1]:.2f} {load_before[2]:.2f} "
+          f"({os.cpu_count()} cores)")  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         base = extract_base(tmp / "base")
-        doc = yaml.safe_load((base / CONFIG).read_text())
-        doc.update(iterations=args.iterations, eval_every=0, eval_episodes=0,
-                   checkpoint_every=10**6, max_wall_time_s=None)  # fmt: skip
-        cfg = tmp / "walk.yaml"
-        cfg.write_text(yaml.safe_dump(doc))
-        r = doc["rollout"]
-        print(f"DeepMimic walk, {r['samples_per_iter']} samples/iteration, "
-              f"{args.iterations} iterations per run; new: {' '.join(new)}")  # fmt: skip
-        load_before = os.getloadavg()
+        paths = {"old": (base, tmp / "old.yaml"), "new": (REPO, tmp / "new.yaml")}
+        for name, (code, cfg) in paths.items():
+            write_config(code / CONFIG, cfg, args.samples, args.new_set if name == "new" else [])
+        print(f"DeepMimic walk, {args.iterations} iterations per run (the first not counted); "
+              f"old: commit {BASE}; new: this tree {' '.join(args.new_set)}")  # fmt: skip
         runs: dict[str, list[dict[str, float]]] = {"old": [], "new": []}
         for k in range(args.repeats):
-            for name, code, sets in (("old", base, []), ("new", REPO, new)):
-                fig = train_rate(code, cfg, tmp / f"{name}{k}", sets, args.iterations)
+            for name, (code, cfg) in paths.items():
+                fig = run_child(code, cfg, args.iterations)
                 runs[name].append(fig)
-                print(f"  {name} run {k}: {fig['samples_per_s']:7.0f} samples/s "
-                      f"(rollout {fig['rollout_s']:.2f} s + update {fig['update_s']:.2f} s "
-                      f"per iteration; CPU {fig['cpu_us_per_sample']:.0f} us/sample)")  # fmt: skip
-        load_after = os.getloadavg()
+                parts = ", ".join(f"{p} {fig[p]:.0f}" for p in PARTS)
+                print(f"  {name} run {k}: {fig['samples_per_s']:7.0f} samples/s; per sample (us): "
+                      f"{parts}; CPU {fig['cpu_us_per_sample']:.0f}")  # fmt: skip
+    load_after = os.getloadavg()
 
     def median(name: str, key: str) -> float:
         return statistics.median(f[key] for f in runs[name])
 
-    old, fast = median("old", "samples_per_s"), median("new", "samples_per_s")
-    old_cpu, new_cpu = median("old", "cpu_us_per_sample"), median("new", "cpu_us_per_sample")
-    print(f"per-slot sampler, 8 envs in-process, 1 torch thread (commit {BASE}): "
-          f"{old:7.0f} /s, CPU {old_cpu:.0f} us/sample")  # fmt: skip
-    print(f"batched sampler, {' '.join(new)}: {fast:7.0f} /s ({fast / old:.2f}x), "
-          f"CPU {new_cpu:.0f} us/sample")  # fmt: skip
-    print(f"load average before {load_before[0]:.2f}, after {load_after[0]:.2f} "
-          f"({os.cpu_count()} cores)")  # fmt: skip
-    print(json.dumps({"new_samples_per_s": round(fast, 1), "old_samples_per_s": round(old, 1),
-                      "ratio": round(fast / old, 3), "new_cpu_us_per_sample": round(new_cpu),
-                      "old_cpu_us_per_sample": round(old_cpu),
-                      "load_average": round(load_after[0], 2), "new_settings": new}))  # fmt: skip
+    old, new = median("old", "samples_per_s"), median("new", "samples_per_s")
+    breakdown = {
+        name: {p: round(median(name, p), 1) for p in (*PARTS, "cpu_us_per_sample")} for name in runs
+    }
+    print(f"old (commit {BASE}): {old:7.0f} samples/s; new: {new:7.0f} samples/s "
+          f"({new / old:.2f}x); load average after {load_after[0]:.2f}")  # fmt: skip
+    print(json.dumps({"new_samples_per_s": round(new, 1), "old_samples_per_s": round(old, 1),
+                      "ratio": round(new / old, 3), "breakdown": breakdown,
+                      "breakdown_unit": "us per sample", "load_average": [
+                          round(load_before[0], 2), round(load_after[0], 2)],
+                      "new_settings": args.new_set}))  # fmt: skip
 
 
 if __name__ == "__main__":

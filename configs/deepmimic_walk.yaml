@@ -33,6 +33,9 @@ rollout:
   samples_per_iter: 4096
   num_envs: 8
   num_workers: 0
+  # the 8 slots are the rows of one batched env in this process, its physics on MuJoCo's
+  # threads: 0 = all CPUs (the samples do not depend on it)
+  env_threads: 0
   finish_episodes: true
   exploration: {rate_begin: 1.0, rate_end: 0.2, anneal_samples: 64.0e+6}
 iterations: 100000

@@ -9,7 +9,9 @@ of the shared arrays. A worker group runs a whole iteration on one request: the 
 weights go out (the policy is built from its PolicySpec, mimic/learn/policy.py, so the
 normaliser's settings are the learner's), and only what is known at episode ends (return,
 length, the env's episode metrics) and the reward terms' sums come back as Python objects.
-Workers are spawned (no forked torch/MuJoCo state).
+Workers are spawned (no forked torch/MuJoCo state). For the humanoid ids a group's slots
+are the rows of one batched env instead (mimic/learn/vector_slots.py, `make_group`), with
+the same samples.
 
 A slot's samples depend only on the run's seed, the slot's index and the policy: every
 forward has exactly FORWARD_ROWS rows (zero-padded), so a row's floating-point result does
@@ -28,6 +30,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from mimic.learn.env_config import EnvOptions
 from mimic.learn.env_factory import ActionScaling, make_env
 from mimic.learn.networks import GaussianPolicy
 from mimic.learn.policy import PolicySpec
@@ -105,8 +108,73 @@ def batched_means(policy: GaussianPolicy, obs: np.ndarray) -> np.ndarray:
     return torch.cat(chunks)[:n].numpy().astype(np.float64)
 
 
-def _env_seed(entropy: list[int]) -> int:
+def env_seed(entropy: list[int]) -> int:
     return int(np.random.SeedSequence(entropy).generate_state(1)[0])
+
+
+def new_summary(n: int) -> dict[str, list]:
+    """A group's per-slot summary of an iteration: lists over its n slots."""
+    return {
+        "returns": [[] for _ in range(n)],
+        "lengths": [[] for _ in range(n)],
+        "metrics": [{} for _ in range(n)],
+        "term_sums": [{} for _ in range(n)],
+        "term_counts": [{} for _ in range(n)],
+        "invalid": [0] * n,
+    }
+
+
+class Exploration:
+    """An iteration's acting: the policy's mean plus, with probability `rate`, Gaussian noise,
+    each slot drawing from its own generator."""
+
+    def __init__(self, policy: GaussianPolicy, rate: float):
+        self.policy, self.rate = policy, rate
+        self.std = policy.log_std.exp().numpy().astype(np.float64)
+        dim = len(self.std)
+        self.log_norm = -np.log(self.std).sum() - 0.5 * dim * math.log(2 * math.pi)
+
+    def act(self, a: dict[str, np.ndarray], rows: np.ndarray, rngs: list, t: int) -> np.ndarray:
+        """The actions (policy units) of the slots at `rows`, whose generators are `rngs`;
+        writes their observations, actions, noise flags and log-probabilities at column t."""
+        obs = a["obs_now"][rows]
+        means = batched_means(self.policy, obs)
+        dim = len(self.std)
+        noise = np.empty((len(rows), dim))
+        stochastic = np.empty(len(rows), dtype=bool)
+        for r, rng in enumerate(rngs):  # each slot's own draws, in a fixed order
+            noise[r] = rng.standard_normal(dim)
+            stochastic[r] = rng.random() < self.rate
+        actions = np.where(stochastic[:, None], means + self.std * noise, means)
+        a["obs"][rows, t] = obs
+        a["actions"][rows, t] = actions
+        a["stochastic"][rows, t] = stochastic
+        a["log_probs"][rows, t] = self.log_norm - 0.5 * (noise**2).sum(1) * stochastic
+        return actions
+
+
+def make_group(*args, threads: int | None = None):
+    """The slot group of (env_id, kwargs, scaling, seed, lo, hi, arrays, info_keys): the rows
+    of one batched env on `threads` MuJoCo threads where the env id has one (the humanoid
+    ids) and threads is given, else one env per slot."""
+    env_id, kwargs = args[0], args[1]
+    if threads is not None and has_vector_env(env_id, kwargs):
+        from mimic.learn.vector_slots import VectorSlotGroup  # imports MuJoCo's batch
+
+        return VectorSlotGroup(*args, threads=threads)
+    return SlotGroup(*args)
+
+
+def has_vector_env(env_id: str, kwargs: Any) -> bool:
+    if not env_id.startswith("mimic/"):
+        return False
+    import gymnasium as gym
+
+    import mimic.envs  # noqa: F401  (registers the ids and their batched envs)
+
+    options = kwargs.gym_kwargs() if isinstance(kwargs, EnvOptions) else dict(kwargs or {})
+    unbatched = options.get("kinematic") or options.get("render_mode") is not None
+    return gym.spec(env_id).vector_entry_point is not None and not unbatched
 
 
 class SlotGroup:
@@ -133,7 +201,7 @@ class SlotGroup:
         self.ep_length = [0] * (hi - lo)
         self.ep_first = [0] * (hi - lo)  # column of this iteration where the episode began
         for j in range(hi - lo):
-            self._reset(j, seed=_env_seed([seed, lo + j]))
+            self._reset(j, seed=env_seed([seed, lo + j]))
         try:
             get_env_state(self.envs[0])
             self.persistent = True
@@ -161,36 +229,15 @@ class SlotGroup:
         a, lo, n = self.a, self.lo, self.hi - self.lo
         if not self.persistent:
             for j in range(n):
-                self._reset(j, seed=_env_seed([self.seed, lo + j, iteration]))
-        summary: dict[str, list] = {
-            "returns": [[] for _ in range(n)],
-            "lengths": [[] for _ in range(n)],
-            "metrics": [{} for _ in range(n)],
-            "term_sums": [{} for _ in range(n)],
-            "term_counts": [{} for _ in range(n)],
-            "invalid": [0] * n,
-        }
+                self._reset(j, seed=env_seed([self.seed, lo + j, iteration]))
+        summary = new_summary(n)
         a["dropped"][lo : self.hi] = False
         self.ep_first = [0] * n
-        std = policy.log_std.exp().numpy().astype(np.float64)
-        dim = len(std)
-        log_norm = -np.log(std).sum() - 0.5 * dim * math.log(2 * math.pi)
+        explore = Exploration(policy, rate)
         active, t = list(range(n)), 0
         while active:
             rows = np.asarray(active) + lo
-            obs = a["obs_now"][rows]
-            means = batched_means(policy, obs)
-            noise = np.empty((len(active), dim))
-            stochastic = np.empty(len(active), dtype=bool)
-            for r, j in enumerate(active):  # each slot's own draws, in a fixed order
-                rng = self.rngs[j]
-                noise[r] = rng.standard_normal(dim)
-                stochastic[r] = rng.random() < rate
-            actions = np.where(stochastic[:, None], means + std * noise, means)
-            a["obs"][rows, t] = obs
-            a["actions"][rows, t] = actions
-            a["stochastic"][rows, t] = stochastic
-            a["log_probs"][rows, t] = log_norm - 0.5 * (noise**2).sum(1) * stochastic
+            actions = explore.act(a, rows, [self.rngs[j] for j in active], t)
             env_actions = self.scaling.to_env(actions)
             still = []
             for r, j in enumerate(active):
@@ -269,8 +316,8 @@ class SlotGroup:
 class LocalGroup:
     """A slot group in the learner's process, acting with the learner's own policy."""
 
-    def __init__(self, *args):
-        self.group = SlotGroup(*args)
+    def __init__(self, *args, threads: int | None = None):
+        self.group = make_group(*args, threads=threads)
         self._summary: dict[str, list] | None = None
 
     def start_collect(self, policy: GaussianPolicy, args: tuple) -> None:
@@ -289,8 +336,9 @@ class LocalGroup:
 def _worker_main(conn, spec: PolicySpec, group_args: tuple, shared: SharedArrays) -> None:
     torch.set_num_threads(1)
     try:
-        env_id, kwargs, scaling, seed, lo, hi, info_keys = group_args
-        group = SlotGroup(env_id, kwargs, scaling, seed, lo, hi, shared.arrays, info_keys)
+        env_id, kwargs, scaling, seed, lo, hi, info_keys, threads = group_args
+        args = (env_id, kwargs, scaling, seed, lo, hi, shared.arrays, info_keys)
+        group = make_group(*args, threads=threads)
         policy = spec.build()
     except Exception as e:  # reported to the learner, which raises it
         conn.send(("error", f"{type(e).__name__}: {e}"))

@@ -4,7 +4,10 @@ The slots are split into one group in the learner's process (num_workers 0) or o
 worker process; every group samples the whole iteration at once with one batched policy
 forward per step over its active slots (mimic/learn/env_slots.py), the processes in parallel.
 Per iteration only the policy's weights go out and the episode-end figures come back; the
-samples themselves are written into shared memory and gathered here into a Batch.
+samples themselves are written into shared memory and gathered here into a Batch. For the
+humanoid ids (with `batched_env`) a group steps its slots as the rows of one batched env on
+`env_threads` MuJoCo threads (mimic/learn/vector_slots.py): the same samples, one env step
+per time step for the whole group.
 
 A slot steps `ceil(samples / N)` times per iteration; with `finish_episodes` it goes on until
 its episode ends (at most `max_episode_steps_cap` more steps); a step where a slot stops
@@ -12,11 +15,12 @@ without its episode ending is marked as an episode end and bootstrapped like a t
 Where an env's exact state can be saved (mimic/learn/snapshot.py) episodes carry over
 iterations and checkpoints; a resumed run steps the same episodes as one never stopped. A
 slot's samples depend only on the seed, its index and the policy, so a run may be resumed
-with another `num_workers`.
+with another `num_workers`, `batched_env` or `env_threads`.
 """
 
 import math
 import multiprocessing as mp
+import os
 from dataclasses import dataclass
 from typing import Any
 
@@ -67,6 +71,13 @@ class Batch:
         return float(np.mean(sums)) if sums else float("nan")
 
 
+def env_threads(rollout: RolloutConfig, groups: int) -> int:
+    """MuJoCo threads per group's batched env: as configured, or the CPUs shared out over
+    the groups; at most the CPUs this process may run on."""
+    cpus = len(os.sched_getaffinity(0))
+    return min(rollout.env_threads or max(cpus // groups, 1), cpus)
+
+
 def _info_dims(env_id: str, kwargs: dict, keys: list[str]) -> dict[str, int]:
     """The size of each info key the learner asks for, from one reset of a probe env."""
     if not keys:
@@ -106,14 +117,16 @@ class Sampler:
         self.shared = SharedArrays(layout, ctx)
         split = np.array_split(np.arange(n), max(rollout.num_workers, 1))
         self.bounds = [(int(g[0]), int(g[-1]) + 1) for g in split]
+        threads = env_threads(rollout, len(self.bounds)) if rollout.batched_env else None
         self.groups: list[LocalGroup | ProcessGroup] = []
         try:
             for lo, hi in self.bounds:
                 args = (env_id, kwargs, scaling, seed, lo, hi)
                 if rollout.num_workers == 0:
-                    group = LocalGroup(*args, self.shared.arrays, self.info_keys)
+                    group = LocalGroup(*args, self.shared.arrays, self.info_keys, threads=threads)
                 else:
-                    group = ProcessGroup(ctx, spec, (*args, self.info_keys), self.shared)
+                    group_args = (*args, self.info_keys, threads)
+                    group = ProcessGroup(ctx, spec, group_args, self.shared)
                 self.groups.append(group)
             for group in self.groups:
                 if isinstance(group, ProcessGroup):

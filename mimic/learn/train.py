@@ -109,8 +109,9 @@ class Trainer:
         if state.get("kind") != "train":
             raise CheckpointError(f"{path}: not a training checkpoint")
         saved = TrainConfig.model_validate(state["config"], context=STORED_CONFIG)
-        # the samples do not depend on how the slots are spread over worker processes
-        spread = {"num_workers": 0}
+        # the samples do not depend on how the slots are spread over worker processes, nor on
+        # whether (and on how many threads) a batched env steps them
+        spread = {"num_workers": 0, "batched_env": True, "env_threads": 0}
         saved.rollout = saved.rollout.model_copy(update=spread)
         this = self.cfg.model_copy(update={"rollout": self.cfg.rollout.model_copy(update=spread)})
         for section in ("env", "algo", "policy", "rollout"):

@@ -26,9 +26,11 @@ def _policy():
     return spec, spec.build(), scaling
 
 
-def per_slot_reference(policy, scaling, num_envs, steps, iterations, finish, cap):
+def per_slot_reference(
+    policy, scaling, num_envs, steps, iterations, finish, cap, env_id=ENV, kwargs=None
+):
     """Each slot alone: its own env and generator, one policy forward per slot and step."""
-    envs = [make_env(ENV) for _ in range(num_envs)]
+    envs = [make_env(env_id, kwargs) for _ in range(num_envs)]
     rngs = [np.random.default_rng([SEED, i]) for i in range(num_envs)]
     obs = []
     for i, env in enumerate(envs):
