@@ -42,10 +42,11 @@ policy:
 rollout:
   samples_per_iter: 4096
   num_envs: 8
-  num_workers: 0
-  # the 8 slots are the rows of one batched env in this process, its physics on MuJoCo's
-  # threads: 0 = all CPUs (the samples do not depend on it)
-  env_threads: 0
+  # two processes, each stepping its 4 slots as the rows of one batched env on one MuJoCo
+  # thread: 1.5x the samples/s of one process with 2 threads on two cores (bench/
+  # learn_throughput.py); the samples do not depend on how the slots are spread
+  num_workers: 2
+  env_threads: 1
   finish_episodes: true
   exploration: {rate_begin: 1.0, rate_end: 0.2, anneal_samples: 200.0e+6}
 iterations: 100000
