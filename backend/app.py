@@ -25,6 +25,7 @@ from backend.routes import (
     workers,
 )
 from backend.settings import Settings
+from backend.streams import StreamHub
 
 MULTIPART_OVERHEAD = 64 * 1024  # boundaries and part headers around an upload
 
@@ -48,6 +49,9 @@ def create_app(
     app.state.settings = settings
     app.state.db = db or Database.from_settings(settings)
     app.state.queue = queue or JobQueue(settings)
+    app.state.streams = StreamHub(
+        app.state.db, settings.sse_poll_s, settings.sse_max_streams_per_token
+    )
 
     app.include_router(health.router, prefix="/api")
     protected = APIRouter(prefix="/api", dependencies=[Depends(require_token)])

@@ -18,6 +18,7 @@ RUN_JOB = "mimiclab.run_job"
 def make_celery(settings: Settings) -> Celery:
     if settings.embedded_broker:
         queue_dir = settings.broker_folder / "queue"
+        settings.home.mkdir(mode=0o700, parents=True, exist_ok=True)  # as the database's
         queue_dir.mkdir(parents=True, exist_ok=True)
         transport = {
             "data_folder_in": str(queue_dir),

@@ -132,10 +132,17 @@ def cmd_token_list(args) -> int:
     for t in list_tokens(_database(Settings()), include_revoked=args.all):
         state = f"revoked {when(t.revoked_at)}" if t.revoked_at else "active"
         print(
-            f"{t.id:>4}  {t.name[:20]:<20} {t.prefix + '...':<12} {when(t.created_at):<16}  "
+            f"{t.id:>4}  {printable(t.name)[:20]:<20} {t.prefix + '...':<12} "
+            f"{when(t.created_at):<16}  "
             f"{when(t.last_used_at):<16}  {state}"
         )
     return 0
+
+
+def printable(text: str) -> str:
+    """`text` with its control and format characters escaped (\\x1b, \\u202e): a token's
+    name cannot move the cursor or rewrite the terminal of whoever lists the tokens."""
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode() for c in text)
 
 
 def cmd_token_revoke(args) -> int:
@@ -210,8 +217,52 @@ def _client(args):
     return Client(args.url or f"http://127.0.0.1:{settings.port}", args.token)
 
 
+MAX_YAML_VALUES = 1 << 20  # more than a request body of the API could hold
+
+
+def _expanded_values(node: yaml.Node, memo: dict[int, int]) -> int:
+    """How many values the document under `node` has once its aliases are expanded (as JSON
+    expands them), counted without expanding them; past MAX_YAML_VALUES, or for a node that
+    contains itself, MAX_YAML_VALUES + 1."""
+    if id(node) in memo:
+        return memo[id(node)]
+    memo[id(node)] = MAX_YAML_VALUES + 1  # until counted: a node inside itself is unbounded
+    if isinstance(node, yaml.SequenceNode):
+        children = node.value
+    elif isinstance(node, yaml.MappingNode):
+        children = [n for pair in node.value for n in pair]
+    else:
+        children = []
+    total = 1
+    for child in children:
+        total += _expanded_values(child, memo)
+        if total > MAX_YAML_VALUES:
+            break
+    memo[id(node)] = min(total, MAX_YAML_VALUES + 1)
+    return memo[id(node)]
+
+
+def load_job_file(path: Path):
+    """The YAML document of `path`; its aliases may not expand it past MAX_YAML_VALUES
+    values (a few hundred bytes of nested aliases would otherwise expand to gigabytes)."""
+    loader = yaml.SafeLoader(path.read_text())
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        if _expanded_values(node, {}) > MAX_YAML_VALUES:
+            raise ValueError(
+                f"{path}: its aliases expand it past {MAX_YAML_VALUES} values (or into itself)"
+            )
+        return loader.construct_document(node)
+    except yaml.YAMLError as e:
+        raise ValueError(f"{path}: {e}") from None
+    finally:
+        loader.dispose()
+
+
 def cmd_submit(args) -> int:
-    doc = yaml.safe_load(args.file.read_text())
+    doc = load_job_file(args.file)
     if not isinstance(doc, dict) or "kind" not in doc:
         raise ValueError(f"{args.file}: expected a mapping with 'kind' and 'config'")
     client = _client(args)

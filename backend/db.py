@@ -7,6 +7,7 @@ where waiting (busy_timeout) would have done. Reading transactions stay deferred
 mode they never wait for the writer: the API's GETs do not queue behind one another.
 """
 
+import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -25,12 +26,20 @@ def make_engine(url: str, pool_size: int = 20, busy_timeout_s: float = 10.0) -> 
     if url.startswith("sqlite"):
         path = url.split(":///", 1)[-1]
         if path and path != ":memory:":
-            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            private_file(Path(path))
         args = {"timeout": busy_timeout_s, "check_same_thread": False}
         engine = create_engine(url, connect_args=args, **pool)
         _configure_sqlite(engine, busy_timeout_s)
         return engine
     return create_engine(url, pool_pre_ping=True, **pool)
+
+
+def private_file(path: Path) -> None:
+    """Create the database file (and its folder, the home by default) for its owner alone:
+    it holds every token's digest, config and checkpoint. SQLite gives its -wal and -shm
+    files the mode of the database file."""
+    path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+    os.close(os.open(path, os.O_CREAT | os.O_RDWR, 0o600))
 
 
 def _configure_sqlite(engine: Engine, busy_timeout_s: float) -> None:

@@ -9,10 +9,10 @@ a live stream (SSE) does not hold a place. Liveness and readiness are never gate
 
 BodyReader: a request's whole body is read before the gate, within `timeout_s` (408 after
 it), so a client that trickles its body holds no place of the gate. A JSON body must be
-standard JSON (no NaN or Infinity, which no response can echo back and no database column
-takes) nested at most MAX_DEPTH deep; otherwise 422, before anything parses it again. The
-size limit (backend/limits.py) applies while it streams in, and authentication
-(backend/auth.py) comes before either.
+standard JSON (no NaN or Infinity, nor a number like 1e999 that parses to one: no response
+can echo them back and no database column takes them) nested at most MAX_DEPTH deep;
+otherwise 422, before anything parses it again. The size limit (backend/limits.py) applies
+while it streams in, and authentication (backend/auth.py) comes before either.
 
 SecurityHeaders: the dashboard's content policy and the usual anti-framing, anti-sniffing
 and referrer headers on every response.
@@ -20,6 +20,7 @@ and referrer headers on every response.
 
 import asyncio
 import json
+import math
 from typing import Any
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -83,10 +84,17 @@ def _reject_constant(name: str) -> None:
     raise ValueError(f"{name} is not valid JSON (use null or a finite number)")
 
 
+def _finite_float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):  # 1e999: valid JSON, but it parses to infinity
+        raise ValueError(f"{text[:40]} is out of range of a double (use a finite number)")
+    return value
+
+
 def json_problem(body: bytes) -> str | None:
     """Why body is not acceptable JSON, or None."""
     try:
-        doc = json.loads(body, parse_constant=_reject_constant)
+        doc = json.loads(body, parse_float=_finite_float, parse_constant=_reject_constant)
     except RecursionError:
         return f"JSON nested too deeply (the limit is {MAX_DEPTH} levels)"
     except ValueError as e:  # JSONDecodeError and UnicodeDecodeError are ValueErrors

@@ -45,9 +45,11 @@ def create_job(
     experiment_id: int | None = None,
     source_job_id: int | None = None,
     idempotency_key: str | None = None,
+    idempotency_digest: str | None = None,
 ) -> Job:
     job = Job(
         idempotency_key=idempotency_key,
+        idempotency_digest=idempotency_digest,
         kind=kind,
         config=config,
         name=name,
@@ -222,21 +224,29 @@ def reconcile_lost_runs(s: Session, stale_after_s: float, now: datetime | None =
     for job in lost:
         silent = (now - job.heartbeat_at).total_seconds()
         reason = f"worker {job.worker_id} lost: no heartbeat for {silent:.0f} s"
-        same = [Job.id == job.id, Job.state == RUNNING, Job.heartbeat_at == job.heartbeat_at]
-        if job.cancel_requested:
-            values = {"state": CANCELLED, "finished_at": now, "error": reason}
-        elif job.attempts < job.max_attempts:
-            values = {"state": QUEUED, "worker_id": None, "enqueued_at": now}
-        else:
-            values = {
-                "state": FAILED,
-                "finished_at": now,
-                "error": f"{reason}; gave up after {job.attempts} attempts",
-            }
-        if s.execute(update(Job).where(*same).values(**values)).rowcount:
-            add_event(s, job.id, values["state"], reason, job.attempts)
-            if values["state"] == QUEUED:
-                requeued.append(job.id)
+        if lose_run(s, job, reason, Job.heartbeat_at == job.heartbeat_at, now):
+            requeued.append(job.id)
+    return requeued
+
+
+def lose_run(s: Session, job: Job, reason: str, unchanged, now: datetime) -> bool:
+    """A running job whose run is gone: re-queued while attempts remain (True), else failed;
+    cancelled if a cancel was asked. `unchanged`: the condition that it is still as seen."""
+    same = [Job.id == job.id, Job.state == RUNNING, unchanged]
+    if job.cancel_requested:
+        values = {"state": CANCELLED, "finished_at": now, "error": reason}
+    elif job.attempts < job.max_attempts:
+        values = {"state": QUEUED, "worker_id": None, "enqueued_at": now}
+    else:
+        values = {
+            "state": FAILED,
+            "finished_at": now,
+            "error": f"{reason}; gave up after {job.attempts} attempts",
+        }
+    if not s.execute(update(Job).where(*same).values(**values)).rowcount:
+        return False
+    requeued = values["state"] == QUEUED
+    add_event(s, job.id, "requeued" if requeued else values["state"], reason, job.attempts)
     return requeued
 
 
@@ -266,10 +276,10 @@ def reclaim_dead_local_workers(s: Session, hostname: str) -> list[int]:
             continue
         s.execute(update(Worker).where(Worker.id == worker_id).values(state="offline"))
         running = s.scalars(
-            select(Job.id).where(Job.state == RUNNING, Job.worker_id == worker_id)
+            select(Job).where(Job.state == RUNNING, Job.worker_id == worker_id)
         ).all()
-        for job_id in running:
+        for job in running:
             reason = f"worker {worker_id} is gone (process {pid} ended)"
-            if requeue_running(s, job_id, worker_id, reason):
-                requeued.append(job_id)
+            if lose_run(s, job, reason, Job.worker_id == worker_id, utcnow()):
+                requeued.append(job.id)
     return requeued

@@ -132,6 +132,8 @@ class Job(Base):
     source_job_id: Mapped[int | None] = mapped_column(ForeignKey("jobs.id", ondelete="SET NULL"))
     # the submitting client's Idempotency-Key: a repeated submit returns this job
     idempotency_key: Mapped[str | None] = mapped_column(String(200), unique=True, index=True)
+    # SHA-256 of that submit's body: a repeat with another body is refused
+    idempotency_digest: Mapped[str | None] = mapped_column(String(64))
     # who the job is, beyond its id (which a fresh database hands out again): it names the
     # run directory and is recorded in it. None: a job from before migration 0005.
     uid: Mapped[str | None] = mapped_column(

@@ -173,16 +173,14 @@ def resolve_stage_inputs(s: Session, home: Path, kind: str, config: Any) -> Any:
     out = dict(config)
     for field, needed in inputs.items():
         value = config.get(field)
+        if isinstance(value, list):  # behaviour's list form: each reference of the kind needed
+            for i, item in enumerate(value):
+                _check_source_kind(s, [field, i], item, needed)
+            continue
         m = re.fullmatch(r"job:(\d+)", value) if isinstance(value, str) else None
         if m is None:
             continue
-        job = s.get(Job, int(m.group(1)))
-        if job is None:
-            raise UnknownReference([field], f"no job {m.group(1)}")
-        if job.kind != needed:
-            raise UnknownReference(
-                [field], f"job {job.id} is a {job.kind!r} job; {field} needs a {needed!r} job"
-            )
+        job = _job_of_kind(s, [field], int(m.group(1)), needed)
         if field != "behaviour":
             if job.state != "succeeded":
                 raise UnknownReference(
@@ -207,3 +205,29 @@ def resolve_stage_inputs(s: Session, home: Path, kind: str, config: Any) -> Any:
             paths.append(str(path))
         out[field] = paths
     return out
+
+
+def _job_of_kind(s: Session, loc: list, job_id: int, needed: str) -> Job:
+    job = s.get(Job, job_id)
+    if job is None:
+        raise UnknownReference(loc, f"no job {job_id}")
+    if job.kind != needed:
+        field = ".".join(str(p) for p in loc)
+        raise UnknownReference(
+            loc, f"job {job.id} is a {job.kind!r} job; {field} needs a {needed!r} job"
+        )
+    return job
+
+
+def _check_source_kind(s: Session, loc: list, value: Any, needed: str) -> None:
+    """A `job:ID` or `checkpoint:ID` in a list of inputs must be of a job of kind `needed`."""
+    m = REFERENCE.match(value) if isinstance(value, str) else None
+    if m is None or m.group(1) not in ("job", "checkpoint"):
+        return  # a path or a policy: the config model and `resolve` judge it
+    if m.group(1) == "job":
+        if m.group(2).isdigit():  # (otherwise `resolve` names the malformed id)
+            _job_of_kind(s, loc, int(m.group(2)), needed)
+        return
+    owner = s.scalar(select(Checkpoint.job_id).where(Checkpoint.id == m.group(2)))
+    if owner is not None:  # (an unknown checkpoint: `resolve` names it)
+        _job_of_kind(s, loc, owner, needed)

@@ -57,7 +57,9 @@ class JobClone(BaseModel):
     experiment_id: int | None = Field(None, ge=1, le=INT32_MAX)
 
 
-class JobOut(BaseModel):
+class JobSummary(BaseModel):
+    """A job as lists show it: without its config (the detail has it)."""
+
     model_config = ConfigDict(from_attributes=True)
 
     id: int
@@ -65,7 +67,6 @@ class JobOut(BaseModel):
     name: str | None
     run_name: str = Field(description="its run directory under the home's runs/ folder")
     experiment_id: int | None
-    config: dict[str, Any]
     state: str
     cancel_requested: bool
     attempts: int
@@ -82,6 +83,10 @@ class JobOut(BaseModel):
     heartbeat_at: datetime | None
     queued_s: float | None = Field(description="created -> first start")
     run_s: float | None = Field(description="first start -> finish (or now)")
+
+
+class JobOut(JobSummary):
+    config: dict[str, Any] = Field(description="as validated and resolved at submit")
 
 
 class JobEventOut(BaseModel):
@@ -110,7 +115,7 @@ class JobDetail(JobOut):
 
 
 class JobPage(BaseModel):
-    items: list[JobOut]
+    items: list[JobSummary]
     total: int
     limit: int
     offset: int

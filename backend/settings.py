@@ -63,7 +63,15 @@ class Settings(BaseSettings):
     cors_origins: list[str] = []
     max_request_bytes: int = 1 << 20
     max_upload_bytes: int = 4 << 20
-    sse_poll_s: float = Field(0.1, gt=0, description="how often a live stream looks for rows")
+    max_config_bytes: int = Field(
+        64 << 10, ge=1024, description="a submitted job config, as compact JSON (413 above)"
+    )
+    sse_poll_s: float = Field(
+        0.1, gt=0, description="how often a job's live streams look for rows (one read for all)"
+    )
+    sse_max_streams_per_token: int = Field(
+        16, ge=1, description="live streams a token may hold open in one API process (429 above)"
+    )
     sse_keepalive_s: float = Field(15.0, gt=0)
     frontend_dir: Path = Path(__file__).resolve().parents[1] / "frontend" / "dist"
     # may a submitted config name files of the server (a clip path)? Default: only embedded,

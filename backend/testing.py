@@ -2,11 +2,13 @@
 and server subprocesses, and polling. Real parts only: nothing here fakes a database,
 broker or simulator."""
 
+import json
 import os
 import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 import uuid
 from collections.abc import Callable, Iterator
@@ -14,6 +16,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+import httpx
 import psycopg
 
 PG_URL = os.environ.get("MIMICLAB_TEST_PG", "postgresql+psycopg://postgres@127.0.0.1:5432/test")
@@ -146,3 +149,53 @@ def processes_mentioning(text: str) -> list[int]:
         if text.encode() in cmd:
             found.append(int(entry.name))
     return found
+
+
+class SseFollower(threading.Thread):
+    """A client reading a job's live stream in a thread, until the server ends it or close()
+    (which it notices at the next line: have the server send keep-alives often)."""
+
+    def __init__(self, url: str, token: str, job_id: int, **request):
+        super().__init__(daemon=True)
+        self.url = f"{url}/api/jobs/{job_id}/metrics/stream"
+        self.headers = {"Authorization": f"Bearer {token}", **request.pop("headers", {})}
+        self.params = request.pop("params", None)
+        self.events: list[tuple[str, dict]] = []
+        self.status: int | None = None
+        self.retry_after: str | None = None
+        self.opened, self.ended = threading.Event(), threading.Event()
+        self.stopping = self.cut = False
+        self.start()
+
+    def run(self) -> None:
+        try:
+            with httpx.Client(timeout=httpx.Timeout(10, read=60)) as client:
+                with client.stream("GET", self.url, headers=self.headers, params=self.params) as r:
+                    self.status, self.retry_after = r.status_code, r.headers.get("retry-after")
+                    self.opened.set()
+                    kind, data = "message", None
+                    for line in r.iter_lines():
+                        if self.stopping:
+                            return
+                        if line == "" and data is not None:
+                            self.events.append((kind, json.loads(data)))
+                            kind, data = "message", None
+                        elif line.startswith("event:"):
+                            kind = line[6:].strip()
+                        elif line.startswith("data:"):
+                            data = line[5:].strip()
+        except httpx.RemoteProtocolError:
+            self.cut = True  # cut off mid-stream (a server shutting down), not ended
+        finally:
+            self.opened.set()
+            self.ended.set()
+
+    def steps(self) -> list[int]:
+        return [d["step"] for kind, d in self.events if kind == "metric"]
+
+    def kinds(self) -> list[str]:
+        return [kind for kind, _ in self.events]
+
+    def close(self) -> None:
+        self.stopping = True
+        self.join(30)

@@ -6,12 +6,19 @@ Per mode (embedded: SQLite + filesystem transport; Redis + PostgreSQL), one burs
 - --submits concurrent `POST /api/jobs` (synthetic, 1 step), each with a unique name: how
   many were answered 201 and how many are stored (each must be stored exactly once);
 - --uploads concurrent `POST /api/motions` of a shipped clip under unique names;
+- --slow-bodies connections (half with a token, half without) trickling a 100 kB JSON body a
+  byte every 0.5 s while 50 concurrent reads are timed: the reads' codes and latencies, and
+  what the slow ones got (401 without a token, 408 after the body deadline with one);
+- --streams live streams (SSE) of one running job, then 50 concurrent reads timed while they
+  are open, and one stream more than the per-token limit (429);
 while a probe asks `/api/health` every 0.25 s throughout. Prints the status codes
 ("timeout" = no answer within --timeout s), p50/p99/max latency per burst, the health
 probe's p50/max, and the load average; the last line is one JSON object.
 Goal (issue 11): 200 concurrent reads with 0 errors and p99 < 2 s; every submit answered and
-stored exactly once; /api/health within 1 s throughout.
+stored exactly once; /api/health within 1 s throughout. Issue 16: neither slow bodies nor open
+streams slow the reads down.
 Run: .venv/bin/python bench/load.py [--reads 50,100,200] [--submits 50] [--uploads 10]
+     [--slow-bodies 32] [--streams 200]
 """
 
 import argparse
@@ -24,6 +31,7 @@ import tempfile
 import time
 import uuid
 from collections import Counter
+from contextlib import AsyncExitStack
 from pathlib import Path
 
 import httpx
@@ -47,11 +55,11 @@ def pct(values: list[float], q: float) -> float:
 class Server:
     """`mimiclab serve` with its worker in a fresh home, and a token for it."""
 
-    def __init__(self, home: Path, database_url: str | None, broker_url: str | None):
+    def __init__(self, home: Path, database_url: str | None, broker_url: str | None, **knobs):
         home.mkdir(parents=True)
         self.port = free_port()
         queue = f"mimiclab-load-{uuid.uuid4().hex[:8]}"
-        self.env = service_env(home, database_url, broker_url, port=self.port, queue=queue)
+        self.env = service_env(home, database_url, broker_url, port=self.port, queue=queue, **knobs)
         self.url = f"http://127.0.0.1:{self.port}"
         self.db_url = database_url or f"sqlite:///{home / 'mimiclab.db'}"
         self.proc = Proc([*MIMICLAB, "serve"], self.env, home / "serve.log")
@@ -149,6 +157,10 @@ async def run_mode(server: Server, args) -> dict:
     res = await burst(server, args.uploads, args.timeout, upload)
     out["uploads"] = summary(res)
     print(f"  {args.uploads:>3} concurrent uploads         {fmt(out['uploads'])}", flush=True)
+    if args.slow_bodies:
+        out["slow_bodies"] = await with_slow_bodies(server, args)
+    if args.streams:
+        out["streams"] = await with_streams(server, args)
     stop.set()
     await probe
     answered = [h for h in health if h != float("inf")]
@@ -167,6 +179,93 @@ async def run_mode(server: Server, args) -> dict:
         flush=True,
     )
     return out
+
+
+async def reads(server: Server, args) -> list[tuple[str, float]]:
+    return await burst(server, 50, args.timeout, lambda c, i: timed(c, "GET", "/api/jobs"))
+
+
+async def slow_body(port: int, auth: dict | None, stop: asyncio.Event) -> str:
+    """A POST promising 100 kB of JSON, a byte every 0.5 s; the status it was answered."""
+    reader, writer = await asyncio.open_connection("127.0.0.1", port)
+    token = f"Authorization: {auth['Authorization']}\r\n" if auth else ""
+    writer.write(
+        f"POST /api/jobs HTTP/1.1\r\nHost: 127.0.0.1\r\n{token}Content-Type: application/json"
+        "\r\nContent-Length: 100000\r\n\r\n{".encode()
+    )
+    answer = asyncio.ensure_future(reader.readline())
+    try:
+        while not answer.done() and not stop.is_set():
+            writer.write(b" ")
+            await asyncio.wait([answer], timeout=0.5)
+        line = await asyncio.wait_for(answer, 30)
+        return line.split(b" ")[1].decode() if line.startswith(b"HTTP/") else "closed"
+    except (TimeoutError, ConnectionError):
+        return "none"
+    finally:
+        answer.cancel()
+        writer.close()
+
+
+async def with_slow_bodies(server: Server, args) -> dict:
+    stop = asyncio.Event()
+    half = args.slow_bodies // 2
+    slow = [
+        asyncio.create_task(slow_body(server.port, server.auth if i < half else None, stop))
+        for i in range(args.slow_bodies)
+    ]
+    await asyncio.sleep(1)  # all of them connected and trickling
+    res = summary(await reads(server, args))
+    stop.set()
+    answered = Counter(await asyncio.gather(*slow))
+    print(
+        f"   50 reads, {args.slow_bodies} slow bodies    {fmt(res)}"
+        f"  slow ones got {dict(sorted(answered.items()))}",
+        flush=True,
+    )
+    return {**res, "slow_answered": dict(answered)}
+
+
+async def with_streams(server: Server, args) -> dict:
+    async with httpx.AsyncClient(base_url=server.url, headers=server.auth, timeout=60) as c:
+        config = {"steps": 10_000_000, "work": 5, "checkpoint_every": 100_000}
+        job = (await c.post("/api/jobs", json={"kind": "synthetic", "config": config})).json()
+        for _ in range(600):  # until it runs (a minute at most)
+            if (await c.get(f"/api/jobs/{job['id']}")).json()["state"] == "running":
+                break
+            await asyncio.sleep(0.1)
+    url = f"/api/jobs/{job['id']}/metrics/stream"
+    limits = httpx.Limits(max_connections=args.streams + 1, max_keepalive_connections=0)
+    codes: Counter = Counter()
+    async with AsyncExitStack() as stack:
+        client = await stack.enter_async_context(
+            httpx.AsyncClient(
+                base_url=server.url, headers=server.auth, timeout=args.timeout, limits=limits
+            )
+        )
+
+        async def drain(r: httpx.Response) -> None:
+            async for _ in r.aiter_raw():
+                pass
+
+        drains = []
+        for _ in range(args.streams + 1):  # the last one is over the limit
+            r = await stack.enter_async_context(client.stream("GET", url))
+            codes[str(r.status_code)] += 1
+            if r.status_code == 200:
+                drains.append(asyncio.create_task(drain(r)))
+        await asyncio.sleep(2)
+        res = summary(await reads(server, args))
+        for task in drains:
+            task.cancel()
+    async with httpx.AsyncClient(base_url=server.url, headers=server.auth, timeout=60) as c:
+        await c.post(f"/api/jobs/{job['id']}/cancel")
+    print(
+        f"   50 reads, {args.streams} open streams  {fmt(res)}"
+        f"  streams {dict(sorted(codes.items()))}",
+        flush=True,
+    )
+    return {**res, "stream_codes": dict(codes)}
 
 
 async def count_stored(server: Server, prefix: str) -> dict[str, int]:
@@ -196,6 +295,8 @@ def main() -> None:
     ap.add_argument("--reads", default="50,100,200", help="concurrency levels of the reads")
     ap.add_argument("--submits", type=int, default=50)
     ap.add_argument("--uploads", type=int, default=10)
+    ap.add_argument("--slow-bodies", type=int, default=32, help="0: none")
+    ap.add_argument("--streams", type=int, default=200, help="0: none")
     ap.add_argument("--timeout", type=float, default=30.0, help="client time-out per request")
     ap.add_argument("--modes", default="embedded,redis_pg")
     args = ap.parse_args()
@@ -210,7 +311,9 @@ def main() -> None:
         for name in args.modes.split(","):
             db_url, broker = modes[name]
             print(f"== {name}", flush=True)
-            server = Server(Path(tmp) / name, db_url, broker)
+            # one token holds all the streams: the limit is their number, one more is refused
+            knobs = {"sse_max_streams_per_token": max(args.streams, 1)}
+            server = Server(Path(tmp) / name, db_url, broker, **knobs)
             try:
                 results[name] = asyncio.run(run_mode(server, args))
             finally:

@@ -1,17 +1,21 @@
 """Clips (MP4 with HTTP Range, poster PNG) and checkpoints, addressed by opaque id."""
 
 import re
+from collections.abc import Iterator
 from typing import Annotated
 
-from fastapi import APIRouter, Header, HTTPException, Response
+from fastapi import APIRouter, Header, HTTPException, Request, Response
+from fastapi.responses import StreamingResponse
 from sqlalchemy import func, select
 
+from backend.db import Database
 from backend.deps import DbSession, job_or_404
 from backend.models import Checkpoint, Clip
 from backend.schemas import CheckpointOut, ClipOut, OpaqueId, RowId
 
 router = APIRouter(tags=["artifacts"])
 RANGE = re.compile(r"^bytes=(\d*)-(\d*)$")
+DOWNLOAD_CHUNK = 1 << 20
 
 
 def clip_out(c: Clip, has_poster: bool) -> ClipOut:
@@ -122,19 +126,34 @@ def list_checkpoints(job_id: RowId, s: DbSession) -> list[CheckpointOut]:
 
 @router.get(
     "/checkpoints/{checkpoint_id}/download",
-    response_class=Response,
+    response_class=StreamingResponse,
     responses={200: {"content": {"application/octet-stream": {}}}},
 )
-def download_checkpoint(checkpoint_id: OpaqueId, s: DbSession) -> Response:
+def download_checkpoint(checkpoint_id: OpaqueId, s: DbSession, request: Request) -> Response:
+    """Streamed DOWNLOAD_CHUNK bytes at a time, each read on its own: a checkpoint of any size
+    costs the server one chunk of memory and holds no database connection between chunks."""
     row = s.execute(
-        select(Checkpoint.filename, Checkpoint.data, Checkpoint.job_id).where(
+        select(Checkpoint.filename, Checkpoint.size, Checkpoint.job_id).where(
             Checkpoint.id == checkpoint_id
         )
     ).first()
     if row is None:
         raise HTTPException(404, f"no checkpoint {checkpoint_id}")
-    filename, data, job_id = row
-    disposition = f'attachment; filename="job{job_id}_{filename}"'
-    return Response(
-        data, media_type="application/octet-stream", headers={"Content-Disposition": disposition}
-    )
+    filename, size, job_id = row
+    db: Database = request.app.state.db
+
+    def chunks() -> Iterator[bytes]:
+        for offset in range(0, size, DOWNLOAD_CHUNK):
+            # substr is 1-based on both dialects (bytes of a BLOB on SQLite, of a bytea here)
+            part = func.substr(Checkpoint.data, offset + 1, DOWNLOAD_CHUNK)
+            with db.read_session() as s:
+                data = s.scalar(select(part).where(Checkpoint.id == checkpoint_id))
+            if data is None:  # pruned meanwhile: the body ends short of its Content-Length
+                return
+            yield bytes(data)
+
+    headers = {
+        "Content-Disposition": f'attachment; filename="job{job_id}_{filename}"',
+        "Content-Length": str(size),
+    }
+    return StreamingResponse(chunks(), media_type="application/octet-stream", headers=headers)

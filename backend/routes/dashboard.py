@@ -2,7 +2,8 @@
 following a job's metric stream, and a run's evaluation records.
 
 The table leaves out configs (a train config is a few KB; a page of them would dominate the
-response) and reports each job's motion instead, so it stays fast with many thousands of jobs.
+response) and reports each job's motion instead, read out of the config by the database, so it
+stays fast with many thousands of jobs.
 """
 
 import json
@@ -15,12 +16,13 @@ from fastapi import APIRouter, HTTPException, Query
 from fastapi import Path as PathParam
 from pydantic import BaseModel, Field
 from sqlalchemy import String, cast, func, or_, select
+from sqlalchemy.orm import defer
 
 from backend.deps import AppSettings, DbSession, job_or_404
 from backend.metricstore import ROLLUP_WIDTHS
 from backend.models import Job, Metric, MetricRollup
 from backend.routes.jobs import job_out
-from backend.schemas import INT32_MAX, JobState, Progress, RowId, Text
+from backend.schemas import INT32_MAX, JobState, JobSummary, Progress, RowId, Text
 
 router = APIRouter(tags=["dashboard"])
 
@@ -62,13 +64,17 @@ class EvalRecord(BaseModel):
     summary: dict[str, float]
 
 
-def motion_of(config: dict[str, Any]) -> str | None:
-    """The clip a job imitates or plays: `motion` of a render job, `env.kwargs.motion` of a
-    training run; a resolved file path is shown by its file name."""
-    env = config.get("env")
-    kwargs = env.get("kwargs") if isinstance(env, dict) else None
-    value = config.get("motion") or (kwargs.get("motion") if isinstance(kwargs, dict) else None)
-    if not isinstance(value, str):
+# The clip a job imitates or plays: `motion` of a render job, `env.kwargs.motion` of a
+# training run, read out of the config by the database (the table never loads a config).
+MOTION = func.coalesce(
+    func.nullif(Job.config["motion"].as_string(), ""),
+    Job.config[("env", "kwargs", "motion")].as_string(),
+)
+
+
+def motion_name(value: str | None) -> str | None:
+    """A resolved file path is shown by its file name."""
+    if not value:
         return None
     return Path(value).stem.removeprefix("humanoid3d_") if "/" in value else value
 
@@ -115,18 +121,20 @@ def job_table(
     if state is not None:
         cond.append(Job.state == state)
     total = s.scalar(select(func.count(Job.id)).where(*cond)) or 0
-    jobs = s.scalars(
-        select(Job).where(*cond).order_by(Job.id.desc()).limit(limit).offset(offset)
+    rows = s.execute(
+        select(Job, MOTION)
+        .options(defer(Job.config))
+        .where(*cond)
+        .order_by(Job.id.desc())
+        .limit(limit)
+        .offset(offset)
     ).all()
     kinds = sorted(s.scalars(select(Job.kind).distinct()))
     items = []
-    for job in jobs:
-        out = job_out(job)
-        items.append(
-            JobRow(
-                **{k: out[k] for k in JobRow.model_fields if k in out}, motion=motion_of(job.config)
-            )
-        )
+    for job, motion in rows:
+        out = job_out(job, JobSummary)
+        fields = {k: out[k] for k in JobRow.model_fields if k in out}
+        items.append(JobRow(**fields, motion=motion_name(motion)))
     return JobTable(items=items, total=total, counts=counts, kinds=kinds)
 
 

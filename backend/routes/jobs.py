@@ -1,6 +1,7 @@
 """Jobs: submit (validated by the engine's schema), list, detail, cancel, retry, clone."""
 
 import copy
+import hashlib
 import json
 from typing import Annotated, Any
 
@@ -8,7 +9,7 @@ from fastapi import APIRouter, Header, HTTPException, Query, Response
 from pydantic import ValidationError
 from sqlalchemy import func, select
 from sqlalchemy.exc import IntegrityError
-from sqlalchemy.orm import Session
+from sqlalchemy.orm import Session, defer
 
 from backend import lifecycle, references
 from backend.deps import AppSettings, DbSession, Queue, job_or_404
@@ -22,6 +23,7 @@ from backend.schemas import (
     JobPage,
     JobState,
     JobSubmit,
+    JobSummary,
     KindOut,
     Progress,
     RowId,
@@ -33,13 +35,14 @@ from mimic.jobs import job_kinds
 router = APIRouter(tags=["jobs"])
 
 
-def job_out(job: Job) -> dict[str, Any]:
+def job_out(job: Job, model: type[JobSummary] = JobOut) -> dict[str, Any]:
+    """The fields of `model` (a list's JobSummary reads no config)."""
     now = utcnow()
     queued_s = run_s = None
     if job.started_at is not None:
         queued_s = (job.started_at - job.created_at).total_seconds()
         run_s = ((job.finished_at or now) - job.started_at).total_seconds()
-    fields = {c: getattr(job, c) for c in JobOut.model_fields if hasattr(job, c)}
+    fields = {c: getattr(job, c) for c in model.model_fields if hasattr(Job, c)}
     fields.update(
         progress=Progress(done=job.progress_done, total=job.progress_total, unit=job.progress_unit),
         queued_s=queued_s,
@@ -77,6 +80,14 @@ def validated_config(
     except ValidationError as e:
         raise HTTPException(422, validation_detail(e, ("body", "config"))) from None
     return model.model_dump(mode="json")
+
+
+def check_config_size(settings: Settings, config: dict[str, Any], field: str) -> None:
+    """A config is stored with its job and sent with its detail: bounded (413 naming it)."""
+    size = len(json.dumps(config, separators=(",", ":")).encode())
+    if size > settings.max_config_bytes:
+        msg = f"{field} is {size} bytes of JSON; the limit is {settings.max_config_bytes}"
+        raise HTTPException(413, [{"loc": ["body", field], "msg": msg, "type": "too_large"}])
 
 
 def check_experiment(s: Session, experiment_id: int | None) -> None:
@@ -117,8 +128,23 @@ IdempotencyKey = Annotated[
 ]
 
 
-def job_with_key(s: Session, key: str) -> Job | None:
-    return s.scalar(select(Job).where(Job.idempotency_key == key))
+def body_digest(body: JobSubmit) -> str:
+    """What a repeat of an Idempotency-Key must send again: the same submit."""
+    doc = json.dumps(body.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(doc.encode()).hexdigest()
+
+
+def repeat_of(s: Session, key: str, digest: str) -> Job | None:
+    """The job this key made, or None; 422 when that submit's body was another."""
+    job = s.scalar(select(Job).where(Job.idempotency_key == key))
+    if job is not None and job.idempotency_digest not in (None, digest):
+        msg = (
+            f"Idempotency-Key {key!r} was used for job {job.id} with another body; "
+            "repeat that submit unchanged or use a new key"
+        )
+        loc = ["header", "idempotency-key"]
+        raise HTTPException(422, [{"loc": loc, "msg": msg, "type": "idempotency_mismatch"}])
+    return job
 
 
 @router.post(
@@ -126,7 +152,8 @@ def job_with_key(s: Session, key: str) -> Job | None:
     status_code=201,
     responses={
         200: {"description": "a repeat of an Idempotency-Key: the job it first made"},
-        422: {"description": "invalid kind or config"},
+        413: {"description": "config over max_config_bytes"},
+        422: {"description": "invalid kind or config, or a key reused with another body"},
     },
 )
 def submit_job(
@@ -137,9 +164,11 @@ def submit_job(
     response: Response,
     idempotency_key: IdempotencyKey = None,
 ) -> JobOut:
-    if idempotency_key is not None and (first := job_with_key(s, idempotency_key)):
+    digest = body_digest(body) if idempotency_key is not None else None
+    if idempotency_key is not None and (first := repeat_of(s, idempotency_key, digest)):
         response.status_code = 200
         return JobOut(**job_out(first))
+    check_config_size(settings, body.config, "config")
     config = validated_config(s, settings, body.kind, body.config)
     check_experiment(s, body.experiment_id)
     try:
@@ -151,10 +180,11 @@ def submit_job(
             name=body.name,
             experiment_id=body.experiment_id,
             idempotency_key=idempotency_key,
+            idempotency_digest=digest,
         )
     except IntegrityError:  # the same key, submitted at the same moment: that one stands
         s.rollback()
-        first = job_with_key(s, idempotency_key) if idempotency_key is not None else None
+        first = repeat_of(s, idempotency_key, digest) if idempotency_key is not None else None
         if first is None:
             raise
         response.status_code = 200
@@ -181,11 +211,15 @@ def list_jobs(
         cond.append(Job.experiment_id == experiment_id)
     total = s.scalar(select(func.count(Job.id)).where(*cond)) or 0
     jobs = s.scalars(
-        select(Job).where(*cond).order_by(Job.id.desc()).limit(limit).offset(offset)
+        select(Job)
+        .options(defer(Job.config))  # a page of configs could be megabytes
+        .where(*cond)
+        .order_by(Job.id.desc())
+        .limit(limit)
+        .offset(offset)
     ).all()
-    return JobPage(
-        items=[JobOut(**job_out(j)) for j in jobs], total=total, limit=limit, offset=offset
-    )
+    items = [JobSummary(**job_out(j, JobSummary)) for j in jobs]
+    return JobPage(items=items, total=total, limit=limit, offset=offset)
 
 
 def storage(s: Session, job_id: int) -> Storage:
@@ -259,7 +293,9 @@ def clone_job(
     job_id: RowId, body: JobClone, s: DbSession, settings: AppSettings, queue: Queue
 ) -> JobOut:
     source = job_or_404(s, job_id)
-    config = validated_config(s, settings, source.kind, merge(source.config, body.overrides))
+    merged = merge(source.config, body.overrides)
+    check_config_size(settings, merged, "overrides")
+    config = validated_config(s, settings, source.kind, merged)
     experiment_id = body.experiment_id if body.experiment_id is not None else source.experiment_id
     check_experiment(s, experiment_id)
     job = lifecycle.create_job(

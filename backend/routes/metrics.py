@@ -1,28 +1,36 @@
-"""Metrics: names, downsampled series, and the live stream (Server-Sent Events).
+"""Metrics: names, downsampled series, and the live stream (Server-Sent Events, fanned out
+from one poll per job by backend/streams.py).
 
 The stream's event id is the metric row id; a client reconnecting with Last-Event-ID gets
 exactly the rows after it. A resumed run re-logs the steps after its checkpoint as new rows
 (the rows past the checkpoint were deleted), so a client keys points by (name, step).
 """
 
-import asyncio
 import json
-import time
 from typing import Annotated
 
-from fastapi import APIRouter, Header, HTTPException, Query, Request
+from fastapi import APIRouter, Depends, Header, HTTPException, Query, Request
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import StreamingResponse
 from sqlalchemy import func, select
 
+from backend.auth import require_token
 from backend.db import Database
 from backend.deps import AppSettings, DbSession, job_or_404
 from backend.downsample import read_series
-from backend.models import TERMINAL_STATES, Job, Metric
+from backend.models import TERMINAL_STATES, Metric
 from backend.schemas import INT64, MetricNameOut, MetricsOut, RowId
+from backend.streams import (
+    STREAM_BATCH,
+    LiveResponse,
+    Row,
+    StreamClosed,
+    StreamHub,
+    TooManyStreams,
+    read_rows,
+)
 
 router = APIRouter(tags=["metrics"])
-STREAM_BATCH = 1000
 
 
 def parse_names(names: str | None) -> list[str] | None:
@@ -63,39 +71,34 @@ def get_metrics(
     return MetricsOut(job_id=job_id, series=series)
 
 
-def _poll(db: Database, job_id: int, names: list[str] | None, after: int):
-    with db.read_session() as s:
-        # state first: a terminal state read here means every row is already visible below
-        state = s.scalar(select(Job.state).where(Job.id == job_id))
-        cond = [Metric.job_id == job_id, Metric.id > after]
-        if names:
-            cond.append(Metric.name.in_(names))
-        rows = s.execute(
-            select(Metric.id, Metric.name, Metric.step, Metric.wall_time, Metric.value)
-            .where(*cond)
-            .order_by(Metric.id)
-            .limit(STREAM_BATCH)
-        ).all()
-    return state, rows
+def _event(row: Row) -> str:
+    row_id, name, step, wall, value = row
+    data = json.dumps({"name": name, "step": step, "wall_time": wall, "value": value})
+    return f"id: {row_id}\nevent: metric\ndata: {data}\n\n"
 
 
 @router.get(
     "/jobs/{job_id}/metrics/stream",
     response_class=StreamingResponse,
-    responses={200: {"content": {"text/event-stream": {}}}},
+    responses={
+        200: {"content": {"text/event-stream": {}}},
+        429: {"description": "the token has sse_max_streams_per_token streams open"},
+    },
 )
 async def stream_metrics(
     request: Request,
     job_id: RowId,
     settings: AppSettings,
+    token_id: Annotated[int, Depends(require_token)],
     names: Annotated[str | None, Query(description="comma-separated; default: all")] = None,
     after: Annotated[int, Query(ge=0, le=INT64, description="row id to start after")] = 0,
     last_event_id: Annotated[str | None, Header(max_length=20)] = None,
-) -> StreamingResponse:
+) -> LiveResponse:
     """Events: `metric` (id = row id; data {name, step, wall_time, value}), `state` when the
     job changes state, `end` once it has finished and every row was sent; comments keep the
-    connection alive."""
+    connection alive. The stream closes without `end` when its token is revoked."""
     db: Database = request.app.state.db
+    hub: StreamHub = request.app.state.streams
     wanted = parse_names(names)
     if last_event_id is not None:
         if not (last_event_id.isascii() and last_event_id.isdigit()):
@@ -109,31 +112,39 @@ async def stream_metrics(
             job_or_404(s, job_id)
 
     await run_in_threadpool(check_job)  # (not on the event loop: the database may wait)
+    try:
+        stream = hub.open(token_id, job_id)
+    except TooManyStreams as e:
+        raise HTTPException(429, str(e), headers={"Retry-After": "5"}) from None
+    shown = set(wanted) if wanted else None
 
     async def events():
         last, last_state = after, None
-        quiet_since = time.monotonic()
-        yield "retry: 2000\n\n"
-        while not await request.is_disconnected():
-            state, rows = await run_in_threadpool(_poll, db, job_id, wanted, last)
-            for row_id, name, step, wall, value in rows:
-                data = json.dumps({"name": name, "step": step, "wall_time": wall, "value": value})
-                yield f"id: {row_id}\nevent: metric\ndata: {data}\n\n"
-                last = row_id
-            if state != last_state:
-                yield f"event: state\ndata: {json.dumps({'state': state})}\n\n"
-                last_state = state
-            if rows:
-                quiet_since = time.monotonic()
-                if len(rows) == STREAM_BATCH:
-                    continue  # more are waiting
-            elif state in TERMINAL_STATES or state is None:
-                yield "event: end\ndata: {}\n\n"
-                return
-            elif time.monotonic() - quiet_since > settings.sse_keepalive_s:
-                yield ": keep-alive\n\n"
-                quiet_since = time.monotonic()
-            await asyncio.sleep(settings.sse_poll_s)
+        try:
+            yield "retry: 2000\n\n"
+            while True:
+                batch = await stream.next(settings.sse_keepalive_s)
+                if batch is None:
+                    yield ": keep-alive\n\n"
+                    continue
+                while last < batch.start:  # rows the shared poll began after: read them here
+                    _, rows = await run_in_threadpool(
+                        read_rows, db, job_id, wanted, last, batch.start
+                    )
+                    for row in rows:
+                        yield _event(row)
+                    last = rows[-1][0] if len(rows) == STREAM_BATCH else batch.start
+                for row in batch.rows:
+                    if row[0] > last and (shown is None or row[1] in shown):
+                        yield _event(row)
+                last = max(last, batch.end)
+                if batch.state != last_state:
+                    yield f"event: state\ndata: {json.dumps({'state': batch.state})}\n\n"
+                    last_state = batch.state
+                if batch.complete and (batch.state in TERMINAL_STATES or batch.state is None):
+                    yield "event: end\ndata: {}\n\n"
+                    return
+        except StreamClosed:
+            return
 
-    headers = {"Cache-Control": "no-cache", "X-Accel-Buffering": "no"}
-    return StreamingResponse(events(), media_type="text/event-stream", headers=headers)
+    return LiveResponse(events(), hub, stream)

@@ -1,11 +1,13 @@
 """Motion clips: the shipped ones and uploads (validated by the engine's loader), with joint
 positions sampled at 30 Hz for a 3D viewer (numpy forward kinematics; no MuJoCo here)."""
 
+import json
+import math
 import re
 import tempfile
 from functools import lru_cache
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 from fastapi import APIRouter, File, Form, HTTPException, UploadFile
@@ -37,8 +39,37 @@ def shipped(name: str) -> Motion | None:
     return None if path is None else _shipped(path, path.stat().st_mtime_ns)
 
 
+class _HugeInt(str):
+    """An integer of an upload that no float holds: the loader would fail on it."""
+
+
+def _parse_int(text: str) -> int | _HugeInt:
+    return _HugeInt(text) if math.isinf(float(text)) else int(text)
+
+
+def _huge_int(doc: Any) -> str | None:
+    """Where the first such integer is in a parsed upload, and its size; None: nowhere."""
+    stack = [("", doc)]
+    while stack:
+        where, value = stack.pop()
+        if isinstance(value, _HugeInt):
+            digits = len(value.lstrip("-"))
+            return f"{where.lstrip('.')}: an integer of {digits} digits is beyond any float"
+        if isinstance(value, dict):
+            stack.extend((f"{where}.{k}", v) for k, v in reversed(value.items()))
+        elif isinstance(value, list):
+            stack.extend((f"{where}[{i}]", v) for i, v in reversed(list(enumerate(value))))
+    return None
+
+
 def parse_upload(text: str, filename: str) -> Motion:
     """The clip in `text`, or MotionFormatError naming the upload, frame and field."""
+    try:
+        doc = json.loads(text, parse_int=_parse_int)
+    except (ValueError, RecursionError):
+        doc = None  # not JSON, or nested too deeply: the loader says so
+    if (huge := _huge_int(doc)) is not None:
+        raise MotionFormatError(f"{filename}: {huge}")
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "upload.txt"
         path.write_text(text, encoding="utf-8")
