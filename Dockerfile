@@ -23,6 +23,7 @@ COPY backend ./backend
 COPY worker ./worker
 COPY motions ./motions
 COPY configs ./configs
+COPY policies ./policies
 RUN if [ -n "$TORCH_INDEX_URL" ]; then \
         pip install --no-cache-dir --index-url "$TORCH_INDEX_URL" torch==2.13.0; \
     fi \

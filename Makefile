@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install run test lint bench frontend
+.PHONY: install run test lint bench frontend warp-parity
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -39,3 +39,9 @@ lint: install
 
 bench: install
 	$(BIN)/python bench/physics.py
+
+# MuJoCo Warp against MuJoCo C on the humanoid, on Warp's CPU device (the GPU path's physics
+# without a GPU; compiles Warp's kernels on first use, about 2 minutes here)
+warp-parity: install
+	$(BIN)/python -m pip install --quiet -e '.[gpu]'
+	$(BIN)/python bench/warp_parity.py

@@ -85,6 +85,31 @@ services:
       retries: 3
     restart: unless-stopped
 
+  # Jobs with `device: cuda` wait in the gpu queue for this worker (`docker-compose --profile gpu
+  # up -d`; needs the NVIDIA container toolkit). The image's torch is PyPI's CUDA build unless it
+  # was built with a CPU-only TORCH_INDEX_URL.
+  gpu-worker:
+    image: mimiclab:latest
+    profiles: ["gpu"]
+    command: ["mimiclab", "worker", "--queues", "gpu"]
+    environment: *service-env
+    volumes:
+      - runs:/data
+    stop_grace_period: 60s
+    deploy:
+      resources:
+        reservations:
+          devices:
+            - driver: nvidia
+              count: 1
+              capabilities: [gpu]
+    depends_on:
+      prestart:
+        condition: service_completed_successfully
+      redis:
+        condition: service_healthy
+    restart: unless-stopped
+
 volumes:
   pgdata:
   redisdata:

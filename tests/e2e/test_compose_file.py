@@ -27,7 +27,12 @@ def test_compose_file_validates_and_wires_the_services():
     assert out.returncode == 0, out.stderr
     resolved = yaml.safe_load(out.stdout)
     services = resolved["services"]
-    assert set(services) == {"postgres", "redis", "prestart", "api", "worker"}
+    assert set(services) == {"postgres", "redis", "prestart", "api", "worker", "gpu-worker"}
+    gpu = services["gpu-worker"]  # the gpu queue's consumer, started with --profile gpu
+    assert gpu["profiles"] == ["gpu"]
+    assert gpu["command"] == ["mimiclab", "worker", "--queues", "gpu"]
+    devices = gpu["deploy"]["resources"]["reservations"]["devices"]
+    assert devices[0]["capabilities"] == ["gpu"]
     for name in ("postgres", "redis", "api", "worker"):
         assert "healthcheck" in services[name], name
     assert services["prestart"]["command"] == ["mimiclab", "migrate"]
@@ -43,3 +48,14 @@ def test_compose_file_validates_and_wires_the_services():
 def test_compose_refuses_to_run_without_a_database_password():
     out = config({})
     assert out.returncode != 0 and "POSTGRES_PASSWORD" in out.stderr
+
+
+def test_the_image_holds_the_folders_the_api_serves_from():
+    """No engine here to build it: the Dockerfile's COPY lines name motions, configs and the
+    shipped policies (GET /api/policies lists policies/)."""
+    copied = {
+        line.split()[1]
+        for line in (COMPOSE.parent / "Dockerfile").read_text().splitlines()
+        if line.startswith("COPY ") and "--from" not in line
+    }
+    assert {"motions", "configs", "policies"} <= copied
