@@ -17,6 +17,7 @@ the first run compiles Warp's CPU kernels (about 2 minutes here, cached afterwar
 import argparse
 import json
 import time
+from importlib.metadata import version
 
 import gymnasium as gym
 import mujoco
@@ -98,7 +99,7 @@ def main() -> None:
             rows.append({"step": k + 1, "qpos": dq, "qvel": dv, "observation": do, "reward": dr})
     seconds = time.perf_counter() - started
     print(
-        f"MuJoCo {mujoco.__version__}, MuJoCo Warp {mjw.__version__ if hasattr(mjw, '__version__') else '?'}, "
+        f"MuJoCo {mujoco.__version__}, MuJoCo Warp {version('mujoco-warp')}, "
         f"Warp {wp.__version__} on its CPU device; {args.worlds} worlds, walk, RSI seeds "
         f"{args.seed}..{args.seed + args.worlds - 1}; {seconds:.0f} s (compile included)"
     )
