@@ -24,7 +24,13 @@ def main(argv: list[str] | None = None) -> int:
     serve.add_argument("--no-worker", action="store_true", help="the API only")
     serve.set_defaults(func=cmd_serve)
 
-    sub.add_parser("worker", help="one Celery worker").set_defaults(func=cmd_worker)
+    worker = sub.add_parser("worker", help="one Celery worker")
+    worker.add_argument(
+        "--queues",
+        help="job queues to consume, comma-separated: cpu, gpu (default: both where torch sees "
+        "a CUDA device, else cpu)",
+    )
+    worker.set_defaults(func=cmd_worker)
     sub.add_parser("migrate", help="bring the database schema up to date").set_defaults(
         func=cmd_migrate
     )
@@ -154,6 +160,12 @@ def cmd_token_revoke(args) -> int:
 
 
 def cmd_worker(args) -> int:
+    if args.queues is not None:
+        kinds = [k.strip() for k in args.queues.split(",") if k.strip()]
+        if not kinds or any(k not in ("cpu", "gpu") for k in kinds):
+            print(f"--queues: expected cpu, gpu or cpu,gpu; got {args.queues!r}", file=sys.stderr)
+            return 2
+        os.environ["MIMICLAB_WORKER_QUEUES"] = json.dumps(kinds)
     # the worker depends on backend, never the reverse: become `python -m worker` (same pid,
     # so signals and supervisors reach it as before) instead of importing it
     os.execv(sys.executable, [sys.executable, "-m", "worker"])

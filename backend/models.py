@@ -99,6 +99,9 @@ class Worker(Base):
     concurrency: Mapped[int] = mapped_column(default=1)
     started_at: Mapped[datetime] = mapped_column(default=utcnow)
     heartbeat_at: Mapped[datetime] = mapped_column(default=utcnow)
+    queues: Mapped[str | None] = mapped_column(String(64))  # "cpu", "gpu" or "cpu,gpu"
+    device: Mapped[str | None] = mapped_column(String(200))  # "cpu: 2 cores", "cuda: NAME"
+    memory_bytes: Mapped[int | None] = mapped_column(BigInteger)
 
 
 class Job(Base):
@@ -235,3 +238,8 @@ class MotionUpload(Base):
     duration: Mapped[float] = mapped_column(Float)
     loop: Mapped[str] = mapped_column(String(8))
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    # a BVH import's quality report (mimic.motion.bvh_import); None: a DeepMimic clip upload
+    import_report: Mapped[dict[str, Any] | None] = mapped_column(JSON)
+    # the source skeleton at the viewer's instants ({joint_names, parents, frames}): the
+    # largest part of a row, loaded only by a motion's detail
+    source_frames: Mapped[dict[str, Any] | None] = deferred(mapped_column(JSON))

@@ -204,11 +204,19 @@ class CheckpointOut(BaseModel):
 
 class MotionOut(BaseModel):
     name: str
-    source: str = Field(description="shipped | uploaded")
+    source: str = Field(description="shipped | uploaded (a clip file) | imported (a BVH file)")
     id: str | None = None
     num_frames: int
     duration: float
     loop: str
+
+
+class SourceSkeleton(BaseModel):
+    """The BVH joints that drive humanoid joints (named after those), scaled and y up."""
+
+    joint_names: list[str]
+    parents: list[int]
+    frames: list[list[list[float]]] = Field(description="[frame][joint] = [x, y, z], y up")
 
 
 class MotionDetail(MotionOut):
@@ -216,6 +224,12 @@ class MotionDetail(MotionOut):
     joint_names: list[str]
     parents: list[int]
     frames: list[list[list[float]]] = Field(description="[frame][joint] = [x, y, z], y up")
+    import_report: dict[str, Any] | None = Field(
+        None, description="an imported BVH's quality report (mimic.motion.bvh_import)"
+    )
+    source_skeleton: SourceSkeleton | None = Field(
+        None, description="an imported BVH's source joints at the instants of `frames`"
+    )
 
 
 class WorkerOut(BaseModel):
@@ -229,3 +243,6 @@ class WorkerOut(BaseModel):
     started_at: datetime
     heartbeat_at: datetime
     running_jobs: list[int]
+    queues: list[str] = Field(description="job queues it consumes: cpu, gpu")
+    device: str | None = Field(description="what it runs jobs on, e.g. 'cuda: NVIDIA H100'")
+    memory_bytes: int | None = Field(description="that device's memory (a CPU: the machine's)")

@@ -21,7 +21,7 @@ from backend import lifecycle
 from backend.db import Database
 from backend.models import Worker, utcnow
 from backend.ownership import reap_orphans
-from backend.queue import JobQueue
+from backend.queue import JobQueue, queue_kinds
 from backend.settings import Settings
 
 log = logging.getLogger("mimiclab.serve")
@@ -59,9 +59,10 @@ class WorkerKeeper:
         """Re-queue the jobs of this host's dead workers now, not after a stale heartbeat."""
         with self.db.session() as s:
             requeued = lifecycle.reclaim_dead_local_workers(s, socket.gethostname())
+            kinds = queue_kinds(s, requeued)
         for job_id in requeued:
             try:
-                self.queue.publish(job_id)
+                self.queue.publish(job_id, kinds[job_id])
             except Exception as e:  # the new worker's reconciliation sends it
                 log.warning("could not publish job %s: %s", job_id, e)
                 with self.db.session() as s:

@@ -27,6 +27,9 @@ class Settings(BaseSettings):
         None, validation_alias=AliasChoices("BROKER_URL", "MIMICLAB_BROKER_URL")
     )
     queue: str = "mimiclab"
+    # the job queues a worker consumes: "cpu" (every job but those asking for CUDA) and
+    # "gpu" (jobs with `device: cuda`); None: both where torch sees a CUDA device, else cpu
+    worker_queues: list[Literal["cpu", "gpu"]] | None = None
 
     # worker: supervision of `mimic job run` subprocesses
     poll_interval_s: float = Field(0.5, gt=0, description="supervisor loop: ingest, heartbeat")
@@ -104,6 +107,10 @@ class Settings(BaseSettings):
         if self.allow_server_paths is not None:
             return self.allow_server_paths
         return self.database_url is None
+
+    def queue_name(self, kind: str) -> str:
+        """The broker queue of "cpu" or "gpu" jobs."""
+        return self.queue if kind == "cpu" else f"{self.queue}.gpu"
 
     @property
     def runs_dir(self) -> Path:

@@ -26,8 +26,9 @@ from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from backend import lifecycle
 from backend.db import Database
 from backend.models import Worker, utcnow
-from backend.queue import JobQueue
+from backend.queue import JobQueue, queue_kinds
 from backend.settings import Settings
+from worker.device import describe
 
 log = logging.getLogger("mimiclab.worker")
 
@@ -65,9 +66,11 @@ class Reconciler:
             self.suspects = missing - self.suspects
             send = requeued + [i for i, seen in claims if lifecycle.take_for_sending(s, i, seen)]
         published = []
+        with db.read_session() as s:
+            kinds = queue_kinds(s, send)
         for n, job_id in enumerate(send):
             try:
-                queue.publish(job_id)
+                queue.publish(job_id, kinds[job_id])
             except Exception as e:
                 log.warning("broker unreachable while reconciling: %s", e)
                 with db.session() as s:
@@ -82,9 +85,18 @@ class Reconciler:
 class Presence(threading.Thread):
     """The worker's row (heartbeat, state) and the periodic reconciliation."""
 
-    def __init__(self, settings: Settings, db: Database, queue: JobQueue, worker_id: str):
+    def __init__(
+        self,
+        settings: Settings,
+        db: Database,
+        queue: JobQueue,
+        worker_id: str,
+        queues: list[str] | None = None,
+    ):
         super().__init__(name="mimiclab-presence", daemon=True)
         self.settings, self.db, self.queue, self.worker_id = settings, db, queue, worker_id
+        self.queues = queues or ["cpu"]
+        self.device, self.memory_bytes = describe(self.queues)
         self.reconciler = Reconciler(settings, db, queue)
         self.stopped = threading.Event()
 
@@ -98,6 +110,9 @@ class Presence(threading.Thread):
             "concurrency": self.settings.worker_concurrency,
             "started_at": now,
             "heartbeat_at": now,
+            "queues": ",".join(self.queues),
+            "device": self.device,
+            "memory_bytes": self.memory_bytes,
         }
         insert = sqlite_insert if self.db.is_sqlite else pg_insert
         stmt = insert(Worker).values(**row)

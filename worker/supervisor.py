@@ -26,7 +26,7 @@ from backend import lifecycle, references
 from backend.db import Database
 from backend.metricstore import forget_metrics_after
 from backend.models import CANCELLED, FAILED, SUCCEEDED, Checkpoint, Job, Worker
-from backend.queue import JobQueue
+from backend.queue import JobQueue, queue_kinds
 from backend.retention import Retention
 from backend.settings import Settings
 from mimic.atomic import write_atomic
@@ -289,7 +289,9 @@ class Supervisor:
 
     def _publish(self, job_id: int) -> None:
         try:
-            self.queue.publish(job_id)
+            with self.db.read_session() as s:
+                kind = queue_kinds(s, [job_id])[job_id]
+            self.queue.publish(job_id, kind)
         except Exception as e:  # broker down: reconciliation sends it later
             log.warning("could not publish job %s: %s", job_id, e)
             with self.db.session() as s:

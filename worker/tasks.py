@@ -10,6 +10,7 @@ from backend.celery_app import RUN_JOB, make_celery
 from backend.db import Database
 from backend.queue import JobQueue
 from backend.settings import Settings
+from worker.device import consumed_queues
 from worker.reconcile import Presence
 from worker.supervisor import Supervisor
 
@@ -48,7 +49,8 @@ def run_job(self, job_id: int) -> str | None:
 
 @signals.worker_ready.connect
 def _on_ready(sender, **_) -> None:
-    presence = Presence(settings, _db(), _state["queue"], sender.hostname)
+    queues = consumed_queues(settings.worker_queues)
+    presence = Presence(settings, _db(), _state["queue"], sender.hostname, queues)
     presence.set_state("online")
     presence.start()
     _state["presence"] = presence

@@ -14,6 +14,7 @@ from sqlalchemy.orm import Session, defer
 from backend import lifecycle, references
 from backend.deps import AppSettings, DbSession, Queue, job_or_404
 from backend.models import Checkpoint, Clip, Experiment, Job, JobEvent, utcnow
+from backend.queue import queue_kinds
 from backend.schemas import (
     INT32_MAX,
     JobClone,
@@ -102,7 +103,7 @@ def enqueue(s: Session, queue, job_id: int) -> None:
     """Commit the job, then publish; if the broker is down, reconciliation publishes later."""
     s.commit()
     try:
-        queue.publish(job_id)
+        queue.publish(job_id, queue_kinds(s, [job_id])[job_id])
     except Exception:
         lifecycle.mark_unsent(s, [job_id])
 

@@ -32,6 +32,9 @@ def list_workers(s: DbSession, settings: AppSettings) -> list[WorkerOut]:
             started_at=w.started_at,
             heartbeat_at=w.heartbeat_at,
             running_jobs=running.get(w.id, []),
+            queues=(w.queues or "cpu").split(","),
+            device=w.device,
+            memory_bytes=w.memory_bytes,
         )
         for w in s.scalars(select(Worker).order_by(Worker.heartbeat_at.desc()))
     ]

@@ -122,11 +122,42 @@ export interface Motion {
   loop: string;
 }
 
-export interface MotionDetail extends Motion {
-  fps: number;
+export interface Stats {
+  mean: number;
+  max: number;
+}
+
+/** A BVH import's quality report (mimic/motion/bvh_import.py); pd_tracking is null from the API. */
+export interface ImportReport {
+  source: { file: string; frames: number; frame_time_s: number; joints: number; skeleton_map: string; units: string; up: string; scale: number };
+  clip: { frames: number; frame_time_s: number; duration_s: number; loop: string; loop_detected: string; first_last_mean_rotation_deg: number };
+  position_error_m: Stats & { per_joint: Record<string, Stats> };
+  feet_before_cleanup: FootReport;
+  feet: FootReport;
+  hinge_residual_deg: Record<string, Stats>;
+  max_middle_hinge: { deg: number; joint: string | null; frame: number | null };
+  pd_tracking: Record<string, any> | null;
+}
+
+export interface FootReport {
+  skate_cm_per_frame: Stats;
+  contact_frames: { right: number; left: number };
+  penetration_cm: number;
+  frames_below_ground: number;
+}
+
+/** Joint positions of a figure over time: [frame][joint] = x, y, z (y up) and each joint's parent. */
+export interface Figure {
   joint_names: string[];
   parents: number[];
   frames: number[][][];
+}
+
+export interface MotionDetail extends Motion, Figure {
+  fps: number;
+  import_report: ImportReport | null;
+  /** an imported BVH's source joints at the instants of `frames` */
+  source_skeleton: Figure | null;
 }
 
 export interface Worker {
@@ -138,6 +169,9 @@ export interface Worker {
   started_at: string;
   heartbeat_at: string;
   running_jobs: number[];
+  queues: string[];
+  device: string | null;
+  memory_bytes: number | null;
 }
 
 export interface Experiment {

@@ -11,6 +11,7 @@ import json
 import os
 import tempfile
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -67,6 +68,16 @@ def format_clip(loop: str, dt: float, poses: np.ndarray) -> str:
     return f'{{\n"Loop": "{loop}",\n"Frames":\n[\n{rows}\n]\n}}\n'
 
 
+@dataclass(frozen=True, eq=False)
+class Imported:
+    text: str  # the clip file
+    report: dict
+    # humanoid joint -> (N, 3) its source joint at the BVH's frames, in the humanoid's y-up
+    # frame and scale: enough to draw the source skeleton beside the clip
+    source_positions: dict[str, np.ndarray]
+    source_frame_time: float
+
+
 def import_bvh(
     path: str | os.PathLike,
     skeleton: str = "auto",
@@ -80,6 +91,21 @@ def import_bvh(
     """(clip file text, report). `pd_check`: a physics check of the clip file (the CLI passes
     mimic.envs.pd_tracking's; this layer does not load the envs). Raises BvhFormatError for
     a file or map it cannot use."""
+    got = import_bvh_with_source(path, skeleton, fps, units, up, loop, cleanup, pd_check)
+    return got.text, got.report
+
+
+def import_bvh_with_source(
+    path: str | os.PathLike,
+    skeleton: str = "auto",
+    fps: float = 30.0,
+    units: str = "auto",
+    up: str = "auto",
+    loop: str = "auto",
+    cleanup: bool = True,
+    pd_check: Callable[[Path], dict] | None = None,
+) -> Imported:
+    """import_bvh's clip and report, and the source joints' positions (for a viewer)."""
     if not 1.0 <= fps <= MAX_FPS:
         raise ValueError(f"fps must be between 1 and {MAX_FPS:g}, got {fps!r}")
     sk = load_skeleton("humanoid3d")
@@ -127,7 +153,7 @@ def import_bvh(
         "max_middle_hinge": import_report.middle_hinge(sk, poses),
         "pd_tracking": _checked(text, pd_check) if pd_check else None,
     }
-    return text, report
+    return Imported(text, report, moved.source_positions, bvh.frame_time)
 
 
 def _checked(text: str, check: Callable[[Path], dict]) -> dict:

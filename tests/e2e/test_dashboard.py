@@ -5,6 +5,7 @@ in out/dashboard/ (the test artefacts)."""
 
 import io
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -386,6 +387,36 @@ def test_a_stored_evaluation_trajectory_plays_beside_its_reference(page, served)
     shot(page, "trajectory")
 
 
+def test_import_a_bvh_from_the_submit_picker_and_see_it_beside_its_source(page, served, tmp_path):
+    """A BVH (the walk on the humanoid's skeleton) imported from the motion field's picker
+    becomes the field's value; its page shows the report and draws the source skeleton."""
+    from mimic.motion import load_motion, motion_path
+    from mimic.motion.bvh_export import clip_to_bvh
+
+    take = tmp_path / "picked_walk.bvh"
+    take.write_text(clip_to_bvh(load_motion(motion_path("walk"))))
+    page.goto(f"{served.url}/#/submit")
+    page.select_option("#kind", "render")
+    page.click(".pick-upload")
+    page.set_input_files("#pickmotionfile", str(take))
+    page.select_option("#pickmotion-skeleton", "humanoid")
+    page.click(".nested-upload button")
+    expect(page.locator(".upload-done")).to_contain_text("Imported picked_walk")
+    expect(page.locator("#f-motion")).to_have_value("upload:picked_walk")
+    expect(page.locator("#pick-motions option[value='upload:picked_walk']")).to_have_count(1)
+    shot(page, "submit_motion_import")
+
+    page.goto(f"{served.url}/#/motions/picked_walk")
+    expect(page.locator(".import-report tr[data-joint=right_knee]")).to_be_visible(timeout=30_000)
+    expect(page.locator(".import-report")).to_contain_text("map humanoid")
+    expect(page.locator(".viewer .legend-ghost")).to_have_text("■ BVH source")
+    image = canvas_image(page)
+    source = sum(1 for r, g, b in image.getdata() if r > 200 and 120 < g < 200 and b < 120)
+    figure = sum(1 for r, g, b in image.getdata() if b > 150 and r < 110)
+    assert source > 300 and figure > 300, (source, figure)  # both figures drawn
+    shot(page, "motion_import")
+
+
 def test_the_headline_shows_the_fields_tracking_metrics(page, served):
     """Success rate and global MPJPE (mimic.learn.evaluate) beside pose error and DTW."""
     job_id = served.submit("synthetic", {**SYNTHETIC, "steps": 3})
@@ -409,4 +440,8 @@ def test_workers_page_shows_the_embedded_worker(page, served):
     page.goto(f"{served.url}/#/workers")
     row = page.locator("tr.worker-row").first
     expect(row).to_contain_text("online")
+    # this machine has no CUDA device: the worker consumes the cpu queue and says what it has
+    expect(row.locator(".worker-queues")).to_have_text("cpu")
+    cores = len(os.sched_getaffinity(0))
+    expect(row.locator(".worker-device")).to_have_text(f"cpu: {cores} cores")
     shot(page, "workers")

@@ -1,11 +1,19 @@
-// The fields of a job kind's schema as inputs, with pickers for motions and policies and the
-// API's error beside the field it names.
+// The fields of a job kind's schema as inputs, with pickers for motions (the library, and an
+// upload or BVH import that selects what it stored) and policies, and the API's error beside
+// the field it names.
+import { useState } from "preact/hooks";
+import type { Motion } from "../api";
+import type { MotionOption } from "../motionimport";
+import { motionReference } from "../motionimport";
 import type { Field, FormValues, ScalarField } from "../schemaform";
 import { key } from "../schemaform";
+import { MotionUpload } from "./MotionUpload";
 
 export interface Pickers {
-  motions: string[];
+  motions: MotionOption[];
   policies: { value: string; label: string }[];
+  /** a motion uploaded from the picker joins the library */
+  addMotion?: (m: Motion) => void;
 }
 
 interface Props {
@@ -64,13 +72,34 @@ function Scalar({ f, values, errors, pickers, onChange }: { f: ScalarField } & O
         {input}
         {f.description && <small class="hint">{f.description}</small>}
         {err && <small class="field-error" role="alert">{err}</small>}
+        {MOTION_FIELDS.has(name) && (
+          <MotionPickerUpload
+            onUploaded={(m) => {
+              pickers.addMotion?.(m);
+              onChange(k, motionReference(m));
+            }}
+          />
+        )}
       </div>
-      {name === "motion" && <datalist id="pick-motions">{pickers.motions.map((m) => <option value={m} />)}</datalist>}
+      {MOTION_FIELDS.has(name) && <datalist id="pick-motions">{pickers.motions.map((m) => <option value={m.value}>{m.label}</option>)}</datalist>}
       {POLICY_FIELDS.has(name) && (
         <datalist id="pick-policies">{pickers.policies.map((p) => <option value={p.value}>{p.label}</option>)}</datalist>
       )}
     </div>
   );
+}
+
+/** "Upload or import…" under the motion field: the new motion becomes the field's value. */
+function MotionPickerUpload({ onUploaded }: { onUploaded: (m: Motion) => void }) {
+  const [open, setOpen] = useState(false);
+  if (!open) {
+    return (
+      <button type="button" class="link pick-upload" onClick={() => setOpen(true)}>
+        upload or import a motion…
+      </button>
+    );
+  }
+  return <MotionUpload idPrefix="pickmotion" nested onUploaded={onUploaded} />;
 }
 
 /** Scalars first (in a grid), then nested groups; groups below the top are folded. */

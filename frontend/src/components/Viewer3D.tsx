@@ -10,12 +10,15 @@ interface Props {
   label?: string;
   /** a second figure drawn translucent beside the first (an evaluation's reference motion) */
   ghost?: number[][][];
+  /** the second figure's own skeleton (default: the first's), e.g. an imported BVH's source */
+  ghostParents?: number[];
+  ghostLabel?: string;
 }
 
 const UP = new THREE.Vector3(0, 1, 0);
 const RADIUS = 0.045;
 
-export function Viewer3D({ frames, parents, fps, label, ghost }: Props) {
+export function Viewer3D({ frames, parents, fps, label, ghost, ghostParents, ghostLabel = "reference" }: Props) {
   const box = useRef<HTMLDivElement>(null);
   const api = useRef<{ show: (f: number) => void } | null>(null);
   const [frame, setFrame] = useState(0);
@@ -55,24 +58,24 @@ export function Viewer3D({ frames, parents, fps, label, ghost }: Props) {
     grid.rotation.x = -Math.PI / 2;
     scene.add(grid);
 
-    const figure = (color: string, jointColor: string, opacity: number) => {
+    const figure = (bones: number[], color: string, jointColor: string, opacity: number) => {
       const transparent = opacity < 1;
       const bone = new THREE.MeshStandardMaterial({ color, roughness: 0.55, transparent, opacity });
       const jointMat = new THREE.MeshStandardMaterial({ color: jointColor, roughness: 0.5, transparent, opacity });
-      const capsules: (THREE.Mesh | null)[] = parents.map((p) =>
+      const capsules: (THREE.Mesh | null)[] = bones.map((p) =>
         p < 0 ? null : new THREE.Mesh(new THREE.CapsuleGeometry(RADIUS, 1, 4, 12), bone),
       );
-      const joints = parents.map(() => new THREE.Mesh(new THREE.SphereGeometry(RADIUS * 1.25, 14, 10), jointMat));
+      const joints = bones.map(() => new THREE.Mesh(new THREE.SphereGeometry(RADIUS * 1.25, 14, 10), jointMat));
       for (const c of capsules) if (c) scene.add(c);
       for (const j of joints) scene.add(j);
-      return { capsules, joints };
+      return { bones, capsules, joints };
     };
-    const main = figure("#3b6fd8", "#1f3f86", 1);
-    const shadow = ghost ? figure("#f59e0b", "#b45309", 0.45) : null;
+    const main = figure(parents, "#3b6fd8", "#1f3f86", 1);
+    const shadow = ghost ? figure(ghostParents ?? parents, "#f59e0b", "#b45309", 0.45) : null;
     const a = new THREE.Vector3(), b = new THREE.Vector3(), d = new THREE.Vector3();
     const pose = (fig: ReturnType<typeof figure>, p: number[][]) => {
       p.forEach((q, i) => fig.joints[i].position.set(q[0], q[1], q[2]));
-      parents.forEach((parent, i) => {
+      fig.bones.forEach((parent, i) => {
         const c = fig.capsules[i];
         if (!c) return;
         a.fromArray(p[parent]);
@@ -105,7 +108,7 @@ export function Viewer3D({ frames, parents, fps, label, ghost }: Props) {
       el.removeChild(renderer.domElement);
       api.current = null;
     };
-  }, [frames, parents, ghost]);
+  }, [frames, parents, ghost, ghostParents]);
 
   useEffect(() => api.current?.show(frame), [frame, frames]);
 
@@ -149,7 +152,7 @@ export function Viewer3D({ frames, parents, fps, label, ghost }: Props) {
           </select>
         </label>
         {label && <span class="muted">{label}</span>}
-        {ghost && <span class="legend-ghost">■ reference</span>}
+        {ghost && <span class="legend-ghost">■ {ghostLabel}</span>}
       </div>
     </div>
   );

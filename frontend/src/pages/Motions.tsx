@@ -1,38 +1,20 @@
-// The motion library (shipped and uploaded clips), upload with the loader's verdict, and a
-// clip in the 3D viewer.
-import { useEffect, useState } from "preact/hooks";
-import type { Motion, MotionDetail } from "../api";
-import { ApiError, get, postForm } from "../api";
+// The motion library (shipped clips, uploaded clips, imported BVH files), upload and import
+// with the API's verdict, and a clip in the 3D viewer (an import beside its source skeleton,
+// with its quality report).
+import { useEffect, useMemo, useState } from "preact/hooks";
+import type { ImportReport, Motion, MotionDetail } from "../api";
+import { get } from "../api";
+import { MotionUpload } from "../components/MotionUpload";
 import type { Viewer3D as ViewerType } from "../components/Viewer3D";
+import { BESIDE, motionReference, reportRows, shifted } from "../motionimport";
 import { go, num } from "../util";
 
 export function MotionsPage() {
   const [motions, setMotions] = useState<Motion[] | null>(null);
-  const [file, setFile] = useState<File | null>(null);
-  const [name, setName] = useState("");
-  const [error, setError] = useState<string | null>(null);
-  const [done, setDone] = useState<string | null>(null);
   const load = () => get<Motion[]>("/api/motions").then(setMotions);
   useEffect(() => {
     load();
   }, []);
-  const upload = async (e: Event) => {
-    e.preventDefault();
-    setError(null);
-    setDone(null);
-    if (!file) return setError("Choose a motion file first.");
-    const form = new FormData();
-    form.append("file", file);
-    if (name) form.append("name", name);
-    try {
-      const m = await postForm<Motion>("/api/motions", form);
-      setDone(`Uploaded ${m.name}: ${m.num_frames} frames, ${m.duration.toFixed(2)} s. Use it as upload:${m.name}.`);
-      load();
-    } catch (err) {
-      const d = err instanceof ApiError ? err.detail : String(err);
-      setError(Array.isArray(d) ? d.map((x: any) => `${(x.loc ?? []).join(".")}: ${x.msg}`).join("; ") : String(d));
-    }
-  };
   return (
     <section>
       <div class="toolbar"><h2>Motions</h2></div>
@@ -44,25 +26,15 @@ export function MotionsPage() {
               {(motions ?? []).map((m) => (
                 <tr class="motion-row" data-motion={m.name} onClick={() => go(`/motions/${encodeURIComponent(m.name)}`)}>
                   <td><a href={`#/motions/${encodeURIComponent(m.name)}`}>{m.name}</a></td>
-                  <td><span class={`badge ${m.source === "shipped" ? "s-queued" : "s-running"}`}>{m.source}</span></td>
+                  <td><span class={`badge ${m.source === "shipped" ? "s-queued" : m.source === "imported" ? "s-succeeded" : "s-running"}`}>{m.source}</span></td>
                   <td>{m.num_frames}</td><td>{num(m.duration)} s</td><td>{m.loop}</td>
-                  <td><a href={`#/submit?kind=render&motion=${encodeURIComponent(m.source === "uploaded" ? `upload:${m.name}` : m.name)}`} onClick={(e) => e.stopPropagation()}>render…</a></td>
+                  <td><a href={`#/submit?kind=render&motion=${encodeURIComponent(motionReference(m))}`} onClick={(e) => e.stopPropagation()}>render…</a></td>
                 </tr>
               ))}
             </tbody>
           </table>
         </div>
-        <form class="card upload" onSubmit={upload}>
-          <h3>Upload a clip</h3>
-          <p class="hint">A DeepMimic motion file (JSON: Loop, Frames of duration, root position, rotations). The loader checks it and says what is wrong.</p>
-          <label for="motionfile">File</label>
-          <input id="motionfile" type="file" accept=".txt,.json" onChange={(e) => setFile((e.target as HTMLInputElement).files?.[0] ?? null)} />
-          <label for="motionname">Name (optional)</label>
-          <input id="motionname" type="text" placeholder="from the file name" value={name} onInput={(e) => setName((e.target as HTMLInputElement).value)} />
-          <button class="primary" type="submit">Upload</button>
-          {error && <p class="error upload-error" role="alert">{error}</p>}
-          {done && <p class="ok">{done}</p>}
-        </form>
+        <MotionUpload idPrefix="motion" onUploaded={load} />
       </div>
     </section>
   );
@@ -80,6 +52,7 @@ export function MotionPage({ name }: { name: string }) {
     setM(null);
     get<MotionDetail>(`/api/motions/${encodeURIComponent(name)}`).then(setM, (e) => setError(String(e.message ?? e)));
   }, [name]);
+  const source = useMemo(() => (m?.source_skeleton ? shifted(m.source_skeleton.frames, BESIDE) : undefined), [m]);
   if (error) return <p class="error">{error}</p>;
   if (!m) return <p class="muted">Loading {name}…</p>;
   return (
@@ -89,7 +62,46 @@ export function MotionPage({ name }: { name: string }) {
         <span class="badge s-queued">{m.source}</span>
         <span class="muted">{m.num_frames} frames · {m.duration.toFixed(2)} s · loop {m.loop} · {m.joint_names.length} joints, shown at {m.fps} Hz</span>
       </div>
-      <div class="card">{Viewer ? <Viewer frames={m.frames} parents={m.parents} fps={m.fps} label={m.name} /> : <p class="muted">Loading the viewer…</p>}</div>
+      <div class="card">
+        {Viewer ? (
+          <Viewer frames={m.frames} parents={m.parents} fps={m.fps} label={m.name} ghost={source} ghostParents={m.source_skeleton?.parents} ghostLabel="BVH source" />
+        ) : (
+          <p class="muted">Loading the viewer…</p>
+        )}
+      </div>
+      {m.import_report && <ImportReportCard r={m.import_report} />}
     </section>
+  );
+}
+
+const cell = (v: number | null) => (v === null ? "" : num(v));
+
+function ImportReportCard({ r }: { r: ImportReport }) {
+  const hinge = r.max_middle_hinge;
+  return (
+    <div class="card import-report">
+      <h3>Import report</h3>
+      <p class="muted">
+        {r.source.file}: {r.source.joints} joints, {r.source.frames} frames at {num(1 / r.source.frame_time_s)} Hz · map {r.source.skeleton_map} · units {r.source.units} · up {r.source.up} · scale {num(r.source.scale)}
+      </p>
+      <table class="table report-summary">
+        <tbody>
+          <tr><th>Position error (vs scaled source)</th><td>{num(r.position_error_m.mean * 100)} cm mean, {num(r.position_error_m.max * 100)} cm max</td></tr>
+          <tr><th>Foot skate at contact</th><td>{num(r.feet.skate_cm_per_frame.mean)} cm/frame mean, {num(r.feet.skate_cm_per_frame.max)} max (before clean-up {num(r.feet_before_cleanup.skate_cm_per_frame.mean)})</td></tr>
+          <tr><th>Ground penetration</th><td>{num(r.feet.penetration_cm)} cm, {r.feet.frames_below_ground} frames below ground (before clean-up {num(r.feet_before_cleanup.penetration_cm)} cm)</td></tr>
+          <tr><th>Max middle hinge (Euler singularity at 90°)</th><td>{num(hinge.deg)}°{hinge.joint ? ` at ${hinge.joint}, frame ${hinge.frame}` : ""}</td></tr>
+          <tr><th>Loop</th><td>{r.clip.loop} (detected {r.clip.loop_detected}; first/last pose {num(r.clip.first_last_mean_rotation_deg)}° apart)</td></tr>
+          <tr><th>PD-tracking check</th><td>{r.pd_tracking ? JSON.stringify(r.pd_tracking) : "not run by the API (mimic motion import runs it)"}</td></tr>
+        </tbody>
+      </table>
+      <table class="table report-joints">
+        <thead><tr><th>Joint</th><th>Error mean (cm)</th><th>Error max (cm)</th><th>Hinge residual mean (°)</th><th>Hinge residual max (°)</th></tr></thead>
+        <tbody>
+          {reportRows(r).map((row) => (
+            <tr data-joint={row.joint}><td>{row.joint}</td><td>{cell(row.error_mean_cm)}</td><td>{cell(row.error_max_cm)}</td><td>{cell(row.hinge_mean_deg)}</td><td>{cell(row.hinge_max_deg)}</td></tr>
+          ))}
+        </tbody>
+      </table>
+    </div>
   );
 }

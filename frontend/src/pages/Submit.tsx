@@ -8,6 +8,7 @@ import type { Pickers } from "../components/SchemaForm";
 import { SchemaForm } from "../components/SchemaForm";
 import type { FormValues } from "../schemaform";
 import { buildFields, placeErrors, toConfig, toValues } from "../schemaform";
+import { motionOptions, motionReference } from "../motionimport";
 import { go } from "../util";
 
 export function SubmitPage({ query }: { query: URLSearchParams }) {
@@ -20,6 +21,8 @@ export function SubmitPage({ query }: { query: URLSearchParams }) {
   const [experiment, setExperiment] = useState("");
   const [experiments, setExperiments] = useState<Experiment[]>([]);
   const [pickers, setPickers] = useState<Pickers>({ motions: [], policies: [] });
+  const addMotion = (m: Motion) =>
+    setPickers((p) => ({ ...p, motions: [...p.motions.filter((o) => o.value !== motionReference(m)), ...motionOptions([m])] }));
   const [mode, setMode] = useState<"form" | "yaml">("form");
   const [yamlText, setYamlText] = useState("");
   const [errors, setErrors] = useState<Record<string, string>>({});
@@ -53,7 +56,7 @@ export function SubmitPage({ query }: { query: URLSearchParams }) {
       get<ShippedPolicy[]>("/api/policies"),
     ]).then(([motions, runs, shipped]) =>
       setPickers({
-        motions: motions.map((m) => (m.source === "uploaded" ? `upload:${m.name}` : m.name)),
+        motions: motionOptions(motions),
         policies: [
           // the controllers shipped in policies/, then the stored runs
           ...shipped.filter((p) => !p.problem).map((p) => ({ value: p.reference, label: `shipped ${p.name} (${p.env_id})` })),
@@ -185,7 +188,7 @@ export function SubmitPage({ query }: { query: URLSearchParams }) {
                 {expError && <small class="field-error">{expError}</small>}
               </div>
             </div>
-            <SchemaForm fields={fields} values={values} errors={errors} pickers={pickers} onChange={(k, v) => setValues({ ...values, [k]: v })} />
+            <SchemaForm fields={fields} values={values} errors={errors} pickers={{ ...pickers, addMotion }} onChange={(k, v) => setValues((vs) => ({ ...vs, [k]: v }))} />
           </>
         ) : (
           <div class="yaml">

@@ -1,7 +1,7 @@
 import { useEffect, useState } from "preact/hooks";
 import type { Worker } from "../api";
 import { get } from "../api";
-import { ago } from "../util";
+import { ago, bytes } from "../util";
 
 export function WorkersPage() {
   const [workers, setWorkers] = useState<Worker[] | null>(null);
@@ -23,7 +23,7 @@ export function WorkersPage() {
       {workers.length === 0 && <p class="muted">No worker has registered yet. Start one with <code>mimiclab worker</code> (or <code>mimiclab serve</code>).</p>}
       <table class="table jobs">
         <thead>
-          <tr><th>Worker</th><th>Host</th><th>PID</th><th>State</th><th>Slots</th><th>Running</th><th>Started</th><th>Last heartbeat</th></tr>
+          <tr><th>Worker</th><th>Host</th><th>PID</th><th>State</th><th>Queues</th><th>Device</th><th>Memory</th><th>Slots</th><th>Running</th><th>Started</th><th>Last heartbeat</th></tr>
         </thead>
         <tbody>
           {workers.map((w) => {
@@ -34,6 +34,9 @@ export function WorkersPage() {
                 <td>{w.hostname}</td>
                 <td class="mono">{w.pid}</td>
                 <td><span class={`badge ${w.state === "online" && !stale ? "s-succeeded" : "s-cancelled"}`}>{stale && w.state === "online" ? "stale" : w.state}</span></td>
+                <td class="worker-queues">{w.queues.join(", ")}</td>
+                <td class="worker-device">{w.device ?? "–"}</td>
+                <td>{w.memory_bytes ? bytes(w.memory_bytes) : "–"}</td>
                 <td>{w.running_jobs.length} / {w.concurrency}</td>
                 <td>{w.running_jobs.map((j) => <a href={`#/jobs/${j}`} class="chip">#{j}</a>)}</td>
                 <td>{ago(w.started_at, now)}</td>
