@@ -26,10 +26,10 @@ from typing import Any
 
 import numpy as np
 
+from mimic.learn.acting import EPISODE_METRICS
 from mimic.learn.config import RolloutConfig
 from mimic.learn.env_factory import make_env
 from mimic.learn.env_slots import (
-    EPISODE_METRICS,
     LocalGroup,
     ProcessGroup,
     SharedArrays,

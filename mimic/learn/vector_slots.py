@@ -22,7 +22,7 @@ import torch
 
 from mimic.learn.env_config import EnvOptions
 from mimic.learn.env_factory import ActionScaling
-from mimic.learn.env_slots import EPISODE_METRICS, Exploration, env_seed, new_summary
+from mimic.learn.acting import EPISODE_METRICS, Exploration, env_seed, new_summary
 from mimic.learn.networks import GaussianPolicy
 
 

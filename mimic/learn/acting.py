@@ -1,0 +1,72 @@
+"""What every slot group does alike, one env per slot or a batched env's rows: acting with
+the policy (mean plus each slot's own exploration noise, forwards of FORWARD_ROWS rows so a
+row's result does not depend on which slots share it), the slots' seeds and the per-slot
+summary of an iteration (mimic/learn/env_slots.py's module doc)."""
+
+import math
+
+import numpy as np
+import torch
+
+from mimic.learn.networks import GaussianPolicy
+
+# episode-level info keys an env reports at episode end (MimicLab's imitation envs)
+EPISODE_METRICS = ("dtw_cost", "pose_error")
+FORWARD_ROWS = 16  # a 16-row forward of the 1024-512 net costs ~1.2x an 8-row one (CPU)
+
+
+def batched_means(policy: GaussianPolicy, obs: np.ndarray) -> np.ndarray:
+    """μ(s) of each row, in forwards of exactly FORWARD_ROWS rows (see the module doc)."""
+    n = len(obs)
+    x = np.zeros((-(-n // FORWARD_ROWS) * FORWARD_ROWS, obs.shape[1]), dtype=np.float32)
+    x[:n] = obs
+    chunks = [
+        policy.mean_action(torch.from_numpy(x[k : k + FORWARD_ROWS]))
+        for k in range(0, len(x), FORWARD_ROWS)
+    ]
+    return torch.cat(chunks)[:n].numpy().astype(np.float64)
+
+
+def env_seed(entropy: list[int]) -> int:
+    return int(np.random.SeedSequence(entropy).generate_state(1)[0])
+
+
+def new_summary(n: int) -> dict[str, list]:
+    """A group's per-slot summary of an iteration: lists over its n slots."""
+    return {
+        "returns": [[] for _ in range(n)],
+        "lengths": [[] for _ in range(n)],
+        "metrics": [{} for _ in range(n)],
+        "term_sums": [{} for _ in range(n)],
+        "term_counts": [{} for _ in range(n)],
+        "invalid": [0] * n,
+    }
+
+
+class Exploration:
+    """An iteration's acting: the policy's mean plus, with probability `rate`, Gaussian noise,
+    each slot drawing from its own generator."""
+
+    def __init__(self, policy: GaussianPolicy, rate: float):
+        self.policy, self.rate = policy, rate
+        self.std = policy.log_std.exp().numpy().astype(np.float64)
+        dim = len(self.std)
+        self.log_norm = -np.log(self.std).sum() - 0.5 * dim * math.log(2 * math.pi)
+
+    def act(self, a: dict[str, np.ndarray], rows: np.ndarray, rngs: list, t: int) -> np.ndarray:
+        """The actions (policy units) of the slots at `rows`, whose generators are `rngs`;
+        writes their observations, actions, noise flags and log-probabilities at column t."""
+        obs = a["obs_now"][rows]
+        means = batched_means(self.policy, obs)
+        dim = len(self.std)
+        noise = np.empty((len(rows), dim))
+        stochastic = np.empty(len(rows), dtype=bool)
+        for r, rng in enumerate(rngs):  # each slot's own draws, in a fixed order
+            noise[r] = rng.standard_normal(dim)
+            stochastic[r] = rng.random() < self.rate
+        actions = np.where(stochastic[:, None], means + self.std * noise, means)
+        a["obs"][rows, t] = obs
+        a["actions"][rows, t] = actions
+        a["stochastic"][rows, t] = stochastic
+        a["log_probs"][rows, t] = self.log_norm - 0.5 * (noise**2).sum(1) * stochastic
+        return actions
