@@ -10,9 +10,11 @@ and records the sensors after each (the fall contacts of the state each substep 
 from); `forward` to mjSTAGE_VEL then gives the kinematics, COM and velocity sensors of the
 new state that the single env computes with mj_kinematics, mj_comPos, mj_comVel,
 mj_sensorVel. The per-step math is step_kernel's, looped over the slots in compiled code
-(vector_kernel.py). Resets, set_state and the heading goal's redraws are per slot: a slot is
-reset by one single env of the same options (`engine`) seeded with that slot's generator,
-and its state taken over as `get_state()` gives it.
+(vector_kernel.py). A masked step (`step(actions, active=mask)`) hands the batch's calls and
+the compiled loops the active slots' ids: the other rows are not loaded, let alone stepped.
+Resets, set_state and the heading goal's redraws are per slot: a slot is reset by one single
+env of the same options (`engine`) seeded with that slot's generator, and its state taken
+over as `get_state()` gives it.
 
 Autoreset: AutoresetMode.SAME_STEP, as SyncVectorEnv's (and as mimic/learn/env_slots.py
 resets): a slot whose episode ends is reset within the same step(); the returned observation
@@ -72,7 +74,7 @@ class HumanoidVectorEnv(VectorEnv):
         ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name) for name in fall]
         self._fall = m.sensor_adr[ids].astype(np.int64)  # the fall bodies' contact counts
         self._fall_ones = np.ones(len(self._fall))
-        self._rec = {"sensordata": np.empty((n, self.substeps, m.nsensordata))}
+        self._rec = np.empty((n, self.substeps, m.nsensordata))  # a step's sensors, by slot
 
         sim = e._sim  # the constants of the per-step kernels (body ids, AMP layout, ...)
         self._sim = sim
@@ -98,7 +100,7 @@ class HumanoidVectorEnv(VectorEnv):
             self._dtw[:, 0, 0] = 0.0
             self._dtw_samples = np.zeros((n, 2, h + 1, j, 3))
             self._aligned = np.zeros(n)
-        self._cost = np.zeros(n)
+        self._all = np.arange(n)
         self._last_obs = np.zeros(self.observation_space.shape, dtype=np.float32)
         self._started = False
 
@@ -110,13 +112,15 @@ class HumanoidVectorEnv(VectorEnv):
     def _task_state(self, i: int) -> dict[str, Any]:
         return {}
 
-    def _task_step(self, com_before: np.ndarray, fallen: np.ndarray) -> dict[str, np.ndarray]:
+    # Over the slots `ids` of a step: their arrays have one row per slot of ids.
+
+    def _task_step(self, ids, com_before, fallen) -> dict[str, np.ndarray]:
         return {}
 
-    def _goal(self) -> np.ndarray:
-        return np.zeros((self.num_envs, 0))
+    def _goal(self, ids: np.ndarray) -> np.ndarray:
+        return np.zeros((ids.size, 0))
 
-    def _reward(self, fallen, rows, task) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    def _reward(self, ids, fallen, rows, task) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         raise NotImplementedError
 
     # -- episodes --------------------------------------------------------------------------------
@@ -209,57 +213,64 @@ class HumanoidVectorEnv(VectorEnv):
 
     # -- step ------------------------------------------------------------------------------------
 
-    def step(self, actions):
+    def step(self, actions, active=None):
+        """active: a bool (num_envs,) mask of the slots to advance (None: all). A slot left out
+        is untouched, as if this step had not happened to it (physics, reference step, DTW,
+        AMP previous state, goal, generator); in the results its row of the observations is
+        the last returned one, its reward 0, terminated and truncated False and its info masks
+        False; its row of actions is ignored."""
         if not self._started:
             raise RuntimeError("call reset() before step()")
+        ids = self._stepped(active)
         a = np.asarray(actions, dtype=float)
         if a.shape != self.action_space.shape:
             raise ValueError(f"actions must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.isfinite(a).all():
+        if not np.isfinite(a[ids]).all():
             raise ValueError("actions contain NaN or infinite values")
         acts = self.engine._actions
-        vk.targets(a, acts.mean, acts.half_range, acts._sph[:, 0], acts._rev, self._ctrl)
-        com_before = self.misc[:, sk.MISC_COM : sk.MISC_COM + 3].copy()
-        fallen = self._physics()
-        self._read()
+        vk.targets(ids, a, acts.mean, acts.half_range, acts._sph[:, 0], acts._rev, self._ctrl)
+        com_before = self.misc[ids, sk.MISC_COM : sk.MISC_COM + 3]
+        fallen = self._physics(ids)
+        self._read(ids)
         e = self.engine
-        valid = (self.batch.warning[:, BADQACC, _NUMBER] == 0) & (
-            self.misc[:, sk.MISC_PEAK_VELOCITY] <= termination.VELOCITY_LIMIT
+        valid = (self.batch.warning[ids, BADQACC, _NUMBER] == 0) & (
+            self.misc[ids, sk.MISC_PEAK_VELOCITY] <= termination.VELOCITY_LIMIT
         )
-        self._k += 1
-        k = self._k
-        t = self._t0 + k * self.dt
+        self._k[ids] += 1
+        k = self._k[ids]
+        t = self._t0[ids] + k * self.dt
         # this step's reference rows: a look-up per slot (a new chunk of steps now and then)
-        rows = np.stack([ref.row(int(s)) for ref, s in zip(self._refs, k, strict=True)])
+        rows = np.stack([self._refs[i].row(int(s)) for i, s in zip(ids, k, strict=True)])
         if self.motion.is_cyclic:  # at a cycle wrap, re-sync the reference root's x, z
             cycle = np.floor(t / self.motion.duration).astype(np.int64)
-            for i in np.flatnonzero(cycle != self._cycle):
-                base = rows[i, sk.REF_ROOT_POS : sk.REF_ROOT_POS + 3]
-                root = self.misc[i, sk.MISC_ROOT : sk.MISC_ROOT + 3]
-                self._offset[i, [0, 2]] = root[[0, 2]] - base[[0, 2]]
-            self._cycle = cycle
+            for r in np.flatnonzero(cycle != self._cycle[ids]):
+                base = rows[r, sk.REF_ROOT_POS : sk.REF_ROOT_POS + 3]
+                root = self.misc[ids[r], sk.MISC_ROOT : sk.MISC_ROOT + 3]
+                self._offset[ids[r], [0, 2]] = root[[0, 2]] - base[[0, 2]]
+            self._cycle[ids] = cycle
 
-        task = self._task_step(com_before, fallen)
-        amp_obs = np.empty((self.num_envs, TRANSITION_SIZE), dtype=np.float32)
+        task = self._task_step(ids, com_before, fallen)
+        amp_obs = np.empty((ids.size, TRANSITION_SIZE), dtype=np.float32)
         sim = self._sim
         vk.amp_transitions(
-            self.joint_pos, self.body_pos, self.body_rot, self.body_angvel, self.local_rot,
+            ids, self.joint_pos, self.body_pos, self.body_rot, self.body_angvel, self.local_rot,
             self.local_angvel, self.root_vel, self._qpos[:, sim.revolute_qpos],
             self._qvel[:, sim.revolute_dof], self.misc, sim.local_root_amp, *sim._amp,
             sim.turned, self._amp_cur, self._amp_prev, self._amp_prev_heading, amp_obs,
         )  # fmt: skip
-        reward, terms = self._reward(fallen, rows, task)
-        clip_end = np.zeros(self.num_envs, bool)
+        reward, terms = self._reward(ids, fallen, rows, task)
+        clip_end = np.zeros(ids.size, bool)
         if e.end_at_clip_end and not self.motion.is_cyclic:
             clip_end = t >= self.motion.duration - 1e-9
-        strayed = np.zeros(self.num_envs, bool)
+        strayed = np.zeros(ids.size, bool)
         if self._metrics:
+            cost = np.empty(ids.size)
             vk.dtw_steps(
-                self._dtw, self._dtw_samples, k, self.joint_pos, rows, self._offset,
-                self._aligned, self._cost,
+                ids, self._dtw, self._dtw_samples, k, self.joint_pos, rows, self._offset,
+                self._aligned, cost,
             )  # fmt: skip
             if e.pose_termination is not None:
-                strayed = self._cost > e.pose_termination
+                strayed = cost > e.pose_termination
         terminated = fallen | ~valid | clip_end | strayed
         truncated = (k >= e.horizon_steps) & ~terminated
 
@@ -271,39 +282,45 @@ class HumanoidVectorEnv(VectorEnv):
             "amp_obs": amp_obs,
             **terms,
         }
-        obs = self._observation(t)
-        ended = terminated | truncated
-        infos = {}
-        for key, value in info.items():
-            infos[key], infos[f"_{key}"] = value, np.ones(self.num_envs, bool)
-        if ended.any():
-            infos = self._autoreset(obs, info, ended, infos)
-        self._last_obs = obs
-        return obs.copy(), reward, terminated, truncated, infos
+        return self._results(ids, self._observation(ids, t), reward, terminated, truncated, info)
 
-    def _physics(self) -> np.ndarray:
-        """All slots' substeps; whether each touched the ground with a fall body."""
+    def _stepped(self, active) -> np.ndarray:
+        """The ids of the slots a step advances, in order."""
+        if active is None:
+            return self._all
+        mask = np.asarray(active)
+        if mask.dtype != bool or mask.shape != (self.num_envs,):
+            raise ValueError(f"active must be a bool array of shape ({self.num_envs},)")
+        if not mask.any():
+            raise ValueError("active selects no slot")
+        return np.flatnonzero(mask)
+
+    def _physics(self, ids: np.ndarray) -> np.ndarray:
+        """The slots' substeps; whether each touched the ground with a fall body."""
         b = self.batch
-        rows, warnings = b.state.copy(), b.warning.copy()
-        rec = b.rollout(self.substeps, record=("sensordata",), out=self._rec)["sensordata"]
+        sel = None if ids.size == self.num_envs else ids  # the others' rows are not loaded
+        rows, warnings = b.state[ids], b.warning[ids]
+        out = {"sensordata": self._rec[: ids.size]}
+        rec = b.rollout(self.substeps, record=("sensordata",), ids=sel, out=out)["sensordata"]
         fallen = ((rec[:, :, self._fall] @ self._fall_ones) > 0.0).any(axis=1)
         # A rollout stops a slot whose warning counters rise, mj_step goes on (after e.g. a bad
         # qvel it resets the state): those slots again, one mj_step at a time, as the single env.
-        risen = (b.warning[:, :, _NUMBER] > warnings[:, :, _NUMBER]).any(axis=1)
-        for i in np.flatnonzero(risen):
-            b.state[i], b.warning[i] = rows[i], warnings[i]
+        risen = (b.warning[ids, :, _NUMBER] > warnings[:, :, _NUMBER]).any(axis=1)
+        for r in np.flatnonzero(risen):
+            i = int(ids[r])
+            b.state[i], b.warning[i] = rows[r], warnings[r]
             hit = False
             for _ in range(self.substeps):
                 b.step(ids=[i], nstep=1)
                 hit = hit or self._sensordata[i, self._fall] @ self._fall_ones > 0.0
-            fallen[i] = hit
-        b.forward(stage=mujoco.mjtStage.mjSTAGE_VEL)
+            fallen[r] = hit
+        b.forward(ids=sel, stage=mujoco.mjtStage.mjSTAGE_VEL)
         return fallen
 
-    def _read(self) -> None:
+    def _read(self, ids: np.ndarray) -> None:
         sim = self._sim
         vk.read_states(
-            *self._derived, self._qvel,
+            ids, *self._derived, self._qvel,
             sim.body_ids, sim.parents, sim.velocity_sensors, sim.root_dof, sim.mass_fraction,
             self.joint_pos, self.body_pos, self.body_rot, self.body_vel, self.body_angvel,
             self.local_rot, self.local_angvel, self.root_vel, self.misc,
@@ -315,29 +332,54 @@ class HumanoidVectorEnv(VectorEnv):
             return (t - np.floor(t / length) * length) / length
         return np.minimum(np.maximum(t, 0.0), length) / length
 
-    def _observation(self, t: np.ndarray) -> np.ndarray:
+    def _observation(self, ids: np.ndarray, t: np.ndarray) -> np.ndarray:
         e = self.engine
-        obs = np.empty(self.observation_space.shape, dtype=np.float32)
+        space = self.single_observation_space
+        obs = np.empty((ids.size, *space.shape), dtype=np.float32)
         start = 1 if e.phase_input else 0
         if e.phase_input:
             obs[:, 0] = self._phase(t)
         vk.observations(
-            self.joint_pos, self.body_pos, self.body_rot, self.body_vel, self.body_angvel,
+            ids, self.joint_pos, self.body_pos, self.body_rot, self.body_vel, self.body_angvel,
             self.misc, e.world_root, obs, start,
         )  # fmt: skip
         if e.goal_size:
-            obs[:, -e.goal_size :] = self._goal()
-        space = self.single_observation_space
+            obs[:, -e.goal_size :] = self._goal(ids)
         return np.minimum(np.maximum(obs, space.low), space.high)
 
-    def _autoreset(self, obs, info, ended, infos) -> dict[str, Any]:
+    def _results(self, ids, obs, reward, terminated, truncated, info):
+        """The stepped slots' results in rows of the whole batch; the ended ones reset."""
+        stepped = np.zeros(self.num_envs, bool)
+        stepped[ids] = True
+        if ids.size < self.num_envs:  # the slots left out: their last observation, zeros
+            obs = np.where(stepped[:, None], self._rows_of(ids, obs), self._last_obs)
+            reward, terminated, truncated = (
+                self._rows_of(ids, x) for x in (reward, terminated, truncated)
+            )
+            info = {key: self._rows_of(ids, value) for key, value in info.items()}
+        ended = terminated | truncated
+        infos = {}
+        for key, value in info.items():
+            infos[key], infos[f"_{key}"] = value, stepped.copy()
+        if ended.any():
+            infos = self._autoreset(obs, info, ended, stepped, infos)
+        self._last_obs = obs
+        return obs.copy(), reward, terminated, truncated, infos
+
+    def _rows_of(self, ids, value: np.ndarray) -> np.ndarray:
+        """value, a row per slot of ids, as those rows of a batch's array of zeros."""
+        whole = np.zeros((self.num_envs, *value.shape[1:]), value.dtype)
+        whole[ids] = value
+        return whole
+
+    def _autoreset(self, obs, info, ended, stepped, infos) -> dict[str, Any]:
         """SAME_STEP: ended slots' last step into final_obs/final_info, then reset them."""
         final = {}
         for key, value in info.items():
             last, kept = np.zeros_like(value), value.copy()
             last[ended], kept[ended] = value[ended], 0
             final[key], final[f"_{key}"] = last, ended.copy()
-            infos[key], infos[f"_{key}"] = kept, ~ended  # the resets' info fills these in
+            infos[key], infos[f"_{key}"] = kept, stepped & ~ended  # the resets fill these in
         if self._metrics:  # the episode metrics of the ended slots (HumanoidEnv.step)
             n = self._k + 1
             d = self._dtw[np.arange(self.num_envs), n, n]
@@ -350,7 +392,7 @@ class HumanoidVectorEnv(VectorEnv):
             final_obs[i] = obs[i].copy()
             obs[i], reset_info = self._reset_slot(int(i))
             infos = self._add_info(infos, reset_info, int(i))
-        for key in [k for k in info if not infos[f"_{k}"].any()]:  # every slot ended
+        for key in [k for k in info if not infos[f"_{k}"].any()]:  # every stepped slot ended
             del infos[key], infos[f"_{key}"]
         infos["final_obs"], infos["_final_obs"] = final_obs, ended.copy()
         infos["final_info"], infos["_final_info"] = final, ended.copy()

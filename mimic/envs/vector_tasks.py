@@ -18,22 +18,19 @@ from mimic.envs.vector import HumanoidVectorEnv
 class ImitateVectorEnv(HumanoidVectorEnv):
     env_class = HumanoidImitateEnv
 
-    def __init__(self, num_envs: int = 1, nthread: int = 1, **kwargs):
-        super().__init__(num_envs, nthread, **kwargs)
-        self._errors = np.zeros((num_envs, len(sk.ERRORS)))
-
-    def _reward(self, fallen, rows, task):
+    def _reward(self, ids, fallen, rows, task):
         sim = self._sim
+        errors = np.empty((ids.size, len(sk.ERRORS)))
         vk.imitation_errors(
-            self.joint_pos, self.body_rot, self.body_vel, self.body_angvel, self.local_rot,
+            ids, self.joint_pos, self.body_rot, self.body_vel, self.body_angvel, self.local_rot,
             self.local_angvel, self.root_vel, self.misc, sim.mass_fraction, sim.joint_weights,
-            sim.joint_end_effectors, rows, self._offset, self._errors,
+            sim.joint_end_effectors, rows, self._offset, errors,
         )  # fmt: skip
         # r = Σ_k w_k·exp(−s_k·E_k) / Σ_k w_k (reward.imitation_reward), 0 once fallen
         weights = self.engine.reward_weights
         terms, total = {}, 0.0
         for c, name in enumerate(sk.ERRORS):
-            term = np.exp(-IMITATION_SCALES[name] * self._errors[:, c])
+            term = np.exp(-IMITATION_SCALES[name] * errors[:, c])
             terms[f"reward_{name}"] = term
             total = total + weights[name] * term
         total = total / sum(weights.values())
@@ -43,8 +40,8 @@ class ImitateVectorEnv(HumanoidVectorEnv):
 class AMPVectorEnv(HumanoidVectorEnv):
     env_class = HumanoidAMPEnv
 
-    def _reward(self, fallen, rows, task):
-        r_task = task.get("reward_task", np.zeros(self.num_envs))
+    def _reward(self, ids, fallen, rows, task):
+        r_task = task.get("reward_task", np.zeros(ids.size))
         return r_task, {"reward_task": r_task}
 
 
@@ -72,20 +69,21 @@ class HeadingAMPVectorEnv(AMPVectorEnv):
             "next_change": float(self._next_change[i]),
         }
 
-    def _goal(self):
-        delta = self._target_heading - self.misc[:, sk.MISC_HEADING]
-        return np.stack([np.cos(delta), -np.sin(delta), self._target_speed], axis=1)
+    def _goal(self, ids):
+        delta = self._target_heading[ids] - self.misc[ids, sk.MISC_HEADING]
+        return np.stack([np.cos(delta), -np.sin(delta), self._target_speed[ids]], axis=1)
 
-    def _task_step(self, com_before, fallen):
+    def _task_step(self, ids, com_before, fallen):
         # exp(−k·e²), e = max(0, v* − u), u = COM speed along the target heading
         # (reward.heading_task_reward); 0 if u <= 0 or fallen
-        th, speed = self._target_heading, self._target_speed
-        moved = self.misc[:, sk.MISC_COM : sk.MISC_COM + 3] - com_before
-        u = (moved[:, 0] * np.cos(th) + moved[:, 2] * -np.sin(th)) / self.dt
+        heading, speed = self._target_heading[ids], self._target_speed[ids]
+        moved = self.misc[ids, sk.MISC_COM : sk.MISC_COM + 3] - com_before
+        u = (moved[:, 0] * np.cos(heading) + moved[:, 2] * -np.sin(heading)) / self.dt
         e = np.maximum(0.0, speed - u)
         r = np.where(fallen | (u <= 0.0), 0.0, np.exp(-hd.VELOCITY_REWARD_SCALE * e * e))
+        th, speed = self._target_heading, self._target_speed  # the redraws write these
         t = self._t0 + self._k * self.dt
-        for i in np.flatnonzero(t >= self._next_change):  # a redraw every 0.2-0.5 s
+        for i in ids[t[ids] >= self._next_change[ids]]:  # a redraw every 0.2-0.5 s
             rng = self._rngs[i]
             if rng.uniform() < hd.SHARP_TURN_PROB:
                 th[i] += rng.uniform(-np.pi, np.pi)

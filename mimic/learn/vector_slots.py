@@ -7,10 +7,9 @@ env, resets it within the step (SAME_STEP: the ended episode's last observation 
 final_obs/final_info) and seeds row j's first reset as a single env's reset(seed) with the
 seed SlotGroup draws for slot lo + j.
 
-A batched env steps all its rows. With finish_episodes a slot that has stopped is parked:
-its episode is saved (get_state) when it stops, it steps on with its last action while the
-others finish, and the saved episode is put back (set_state) at the iteration's end, so its
-next iteration continues exactly where it stopped.
+With finish_episodes a slot that has stopped waits while the others finish: each step
+advances only the active rows (the batched env's masked step leaves the others untouched), so
+a stopped slot's next iteration continues exactly where it stopped.
 """
 
 import json
@@ -20,9 +19,9 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from mimic.learn.acting import EPISODE_METRICS, Exploration, env_seed, new_summary
 from mimic.learn.env_config import EnvOptions
 from mimic.learn.env_factory import ActionScaling
-from mimic.learn.acting import EPISODE_METRICS, Exploration, env_seed, new_summary
 from mimic.learn.networks import GaussianPolicy
 
 
@@ -87,13 +86,13 @@ class VectorSlotGroup:
         ep_first = np.zeros(n, dtype=np.int64)
         explore = Exploration(policy, rate)
         terms: list[str] | None = None  # the info's reward_* keys, from the first step
-        parked: dict[int, dict[str, Any]] = {}
         active, t = np.arange(n), 0
         while active.size:
             rows = active + lo
             actions = explore.act(a, rows, [self.rngs[j] for j in active], t)
             self.env_actions[active] = self.scaling.to_env(actions)
-            obs, reward, terminated, truncated, info = env.step(self.env_actions)
+            mask = None if active.size == n else np.isin(np.arange(n), active)
+            obs, reward, terminated, truncated, info = env.step(self.env_actions, active=mask)
             ended = (terminated | truncated)[active]
             next_obs = obs[active]
             for r in np.flatnonzero(ended):
@@ -119,12 +118,8 @@ class VectorSlotGroup:
                 stop = ended | (not finish_episodes) | (t + 1 >= steps + extra_cap)
                 a["episode_end"][rows[stop], t] = True  # ended here, or cut here
                 a["length"][rows[stop]] = t + 1
-                if not stop.all():
-                    parked.update((int(j), env.get_state(int(j))) for j in active[stop])
                 active = active[~stop]
             t += 1
-        for j, state in parked.items():
-            env.set_state(j, state)
         for j in range(n):
             if terms:
                 summary["term_sums"][j] = {k: float(term_sums[j, c]) for c, k in enumerate(terms)}

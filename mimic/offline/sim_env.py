@@ -20,7 +20,7 @@ import torch
 from mimic.envs.reference import ReferenceTrack
 from mimic.learn.env_factory import make_env
 from mimic.offline.dynamics import Ensemble, disagreement
-from mimic.offline.model_termination import PredictedTermination
+from mimic.offline.model_termination import GROUND_TOLERANCE, PredictedTermination
 
 
 class SimEnv(gym.Env):
@@ -34,7 +34,7 @@ class SimEnv(gym.Env):
         member: int | None = None,
         horizon: float | None = None,
         cost: Callable[[np.ndarray, np.ndarray, np.ndarray], float] | None = None,
-        ground_tolerance: float = 0.0,
+        ground_tolerance: float = GROUND_TOLERANCE,
     ):
         self.model, state = Ensemble.load(ensemble)
         spec = state.get("env") or {}

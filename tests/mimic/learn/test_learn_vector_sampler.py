@@ -52,8 +52,36 @@ def test_batched_env_slots_give_the_per_slot_samples(num_envs, workers, finish):
             np.testing.assert_array_equal(batch.next_obs, next_obs)
             assert len(batch.episode_returns) > 0
         lengths = sampler.shared.arrays["length"]
-    if finish:  # slots stopped at different steps: the early ones were parked
+    if finish:  # slots stopped at different steps: the early ones waited
         assert len(set(lengths.tolist())) > 1
+
+
+def test_stopped_slots_are_not_stepped():
+    """finish_episodes: a slot that has stopped sits out the batched env's steps (a masked
+    step), not stepped on and put back: the physics runs exactly the samples collected."""
+    spec, policy, _ = _policy(IMITATE_ID)
+    rollout = RolloutConfig(
+        samples_per_iter=4 * 40, num_envs=4, finish_episodes=True, max_episode_steps_cap=25
+    )
+    with Sampler(IMITATE_ID, KWARGS, "none", SEED, rollout, spec) as sampler:
+        env = sampler.groups[0].group.env
+        stepped, calls = [], []
+        step = env.step
+
+        def counted(actions, active=None):
+            stepped.append(env.num_envs if active is None else int(np.sum(active)))
+            return step(actions, active=active)
+
+        def refused(*args):
+            calls.append(args)
+
+        env.step, env.get_state, env.set_state = counted, refused, refused
+        for k in range(2):
+            sampler.collect(policy, k, RATE)
+            lengths = sampler.shared.arrays["length"].tolist()
+            assert len(set(lengths)) > 1 and sum(stepped) == sum(lengths)
+            stepped.clear()
+    assert not calls
 
 
 @pytest.mark.parametrize("env_id", [IMITATE_ID, AMP_ID, HEADING_AMP_ID])
