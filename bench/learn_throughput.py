@@ -74,7 +74,11 @@ def child(config: Path, iterations: int) -> None:
 
     make_env = slots.make_env
     slots.make_env = lambda *a, **k: TimedEnv(make_env(*a, **k))
-    slots.batched_means = timed(slots.batched_means, "forward")
+    try:  # the forwards: in mimic.learn.acting since it was split from env_slots
+        import mimic.learn.acting as forwards
+    except ImportError:
+        forwards = slots
+    forwards.batched_means = timed(forwards.batched_means, "forward")
     try:  # the new path: one batched env per group
         from mimic.envs.vector import HumanoidVectorEnv
 
