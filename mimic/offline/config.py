@@ -10,7 +10,17 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from mimic.learn.config import PolicyConfig, TRPOConfig
+from mimic.errors import field_error
+from mimic.learn.config import MAX_SAMPLES, MAX_SEED, Hidden, PolicyConfig, TRPOConfig
+from mimic.learn.memory import max_job_memory_bytes
+
+# Upper bounds, as the training config's (mimic/learn/config.py): far above what a study on one
+# machine uses, low enough that no single field exhausts it.
+MAX_COUNT = 10_000_000  # epochs, iterations, trajectories, steps
+MAX_THREADS = 256
+# bytes of one stored transition, at most: obs and next obs of the widest humanoid env (229),
+# its action (28) and a few per-step flags, float32
+TRANSITION_BYTES = 4 * (2 * 229 + 28 + 4)
 
 
 class _Strict(BaseModel):
@@ -46,14 +56,16 @@ class DatasetConfig(_Strict):
         description="keep checkpoints whose mean DTW cost lies between these quantiles of all "
         "measured checkpoints' costs, e.g. [0.25, 0.75] for a middle band, [0, 0.2] for the best",
     )
-    transitions: int = Field(1_000_000, ge=1, description="target size (thesis: 1 M)")
-    eval_episodes: int = Field(8, ge=1, description="K episodes per checkpoint for its statistics")
+    transitions: int = Field(1_000_000, ge=1, le=MAX_COUNT, description="target size (thesis: 1 M)")
+    eval_episodes: int = Field(
+        8, ge=1, le=10_000, description="K episodes per checkpoint for its statistics"
+    )
     horizon: float | None = Field(
         None, gt=0, description="episode horizon in s (thesis: 10 s); None: the env's default"
     )
     stochastic: bool = Field(True, description="behaviour policies sample their actions")
     histogram_bins: int = Field(20, ge=2, le=200)
-    seed: int = Field(0, ge=0)
+    seed: int = Field(0, ge=0, le=MAX_SEED)
 
     @model_validator(mode="after")
     def _bands_ordered(self):
@@ -67,6 +79,14 @@ class DatasetConfig(_Strict):
                 raise ValueError(f"{name}: first value {band[0]} exceeds the second {band[1]}")
         if isinstance(self.behaviour, list) and not self.behaviour:
             raise ValueError("behaviour: an empty list of checkpoints")
+        needs, limit = TRANSITION_BYTES * self.transitions, max_job_memory_bytes()
+        if needs > limit:  # the dataset is held in memory while it is built and saved
+            raise field_error(
+                ("transitions",),
+                f"{self.transitions:,} transitions need at least {needs / 2**20:,.0f} MiB, over "
+                f"the job memory limit of {limit / 2**20:,.0f} MiB (MIMICLAB_MAX_JOB_MEMORY_MB)",
+                self.transitions,
+            )
         return self
 
 
@@ -75,23 +95,31 @@ class DynamicsConfig(_Strict):
 
     dataset: str = Field(description="dataset file (.pt), Minari directory, or job:ID")
     ensemble_size: int = Field(4, ge=2, le=16, description="N models (>= 2 for the bonus)")
-    hidden: list[int] = Field([512, 512, 512, 512], min_length=1, max_length=8)
+    hidden: Hidden = Field([512, 512, 512, 512])
     lr: float = Field(1e-4, gt=0, description="Adam")
     adam_eps: float = Field(1e-4, gt=0)
-    batch_size: int = Field(128, ge=1)
-    epochs: int = Field(500, ge=1, description="passes over the training split (thesis: 500)")
+    batch_size: int = Field(128, ge=1, le=MAX_SAMPLES)
+    epochs: int = Field(
+        500, ge=1, le=MAX_COUNT, description="passes over the training split (thesis: 500)"
+    )
     validation_fraction: float = Field(0.1, gt=0, lt=1, description="held-out episodes")
-    replay_trajectories: int = Field(16, ge=1, description="trajectories for the replay error")
-    replay_steps: int = Field(150, ge=1, description="at most this many steps replayed")
-    checkpoint_every: int = Field(25, ge=1, description="epochs between checkpoints")
-    seed: int = Field(0, ge=0)
-    torch_threads: int = Field(1, ge=1)
+    replay_trajectories: int = Field(
+        16, ge=1, le=100_000, description="trajectories for the replay error"
+    )
+    replay_steps: int = Field(
+        150, ge=1, le=MAX_COUNT, description="at most this many steps replayed"
+    )
+    checkpoint_every: int = Field(25, ge=1, le=MAX_COUNT, description="epochs between checkpoints")
+    seed: int = Field(0, ge=0, le=MAX_SEED)
+    torch_threads: int = Field(1, ge=1, le=MAX_THREADS)
 
 
 class ExpertSetConfig(_Strict):
     """Observation-only expert set from the clip (docs/offline/README.md §2)."""
 
-    trajectories: int = Field(200, ge=1, description="kinematic playbacks (thesis: 200)")
+    trajectories: int = Field(
+        200, ge=1, le=100_000, description="kinematic playbacks (thesis: 200)"
+    )
     horizon: float | None = Field(None, gt=0, description="seconds; None: the dataset's horizon")
 
 
@@ -101,14 +129,16 @@ class DiscriminatorConfig(_Strict):
         description="rff: closed-form MMD witness on random Fourier features (eq. 4.4-4.6); "
         "neural: a logistic MLP classifier (the fix §6.5 proposes)",
     )
-    features: int = Field(2048, ge=8, description="RFF: number of random features")
+    features: int = Field(2048, ge=8, le=1 << 16, description="RFF: number of random features")
     bandwidth: float | None = Field(
         None, gt=0, description="RFF: RBF bandwidth σ; None: median pairwise expert distance"
     )
-    hidden: list[int] = Field([256, 256], min_length=1, description="neural: hidden sizes")
+    hidden: Hidden = Field([256, 256], description="neural: hidden sizes")
     lr: float = Field(3e-4, gt=0, description="neural: Adam")
-    steps_per_iter: int = Field(20, ge=1, description="neural: updates per MILO iteration")
-    batch_size: int = Field(512, ge=1)
+    steps_per_iter: int = Field(
+        20, ge=1, le=100_000, description="neural: updates per MILO iteration"
+    )
+    batch_size: int = Field(512, ge=1, le=MAX_SAMPLES)
     grad_penalty: float = Field(1.0, ge=0, description="neural: ½·mean‖∇D(x_expert)‖² weight")
 
 
@@ -128,17 +158,23 @@ class MiloConfig(_Strict):
             hidden=[256, 256], value_hidden=[256, 256], init_std=0.1, learn_std=True
         )
     )
-    samples_per_iter: int = Field(4096, ge=1, description="model samples per iteration")
-    num_envs: int = Field(8, ge=1)
-    iterations: int = Field(100, ge=1)
-    bc_warmstart_epochs: int = Field(0, ge=0, description="BC epochs on the offline data first")
-    bc_batch_size: int = Field(256, ge=1)
+    samples_per_iter: int = Field(
+        4096, ge=1, le=MAX_SAMPLES, description="model samples per iteration"
+    )
+    num_envs: int = Field(8, ge=1, le=1024)
+    iterations: int = Field(100, ge=1, le=MAX_COUNT)
+    bc_warmstart_epochs: int = Field(
+        0, ge=0, le=MAX_COUNT, description="BC epochs on the offline data first"
+    )
+    bc_batch_size: int = Field(256, ge=1, le=MAX_SAMPLES)
     bc_lr: float = Field(1e-3, gt=0)
-    eval_every: int = Field(10, ge=1, description="iterations between real-env evaluations")
-    eval_episodes: int = Field(4, ge=1)
-    checkpoint_every: int = Field(10, ge=1)
-    seed: int = Field(0, ge=0)
-    torch_threads: int = Field(1, ge=1)
+    eval_every: int = Field(
+        10, ge=1, le=MAX_COUNT, description="iterations between real-env evaluations"
+    )
+    eval_episodes: int = Field(4, ge=1, le=10_000)
+    checkpoint_every: int = Field(10, ge=1, le=MAX_COUNT)
+    seed: int = Field(0, ge=0, le=MAX_SEED)
+    torch_threads: int = Field(1, ge=1, le=MAX_THREADS)
 
 
 class BCStageConfig(_Strict):
@@ -148,10 +184,12 @@ class BCStageConfig(_Strict):
     policy: PolicyConfig = Field(
         default_factory=lambda: PolicyConfig(hidden=[256, 256], value_hidden=[8], learn_std=True)
     )
-    epochs: int = Field(50, ge=1)
-    batch_size: int = Field(256, ge=1)
+    epochs: int = Field(50, ge=1, le=MAX_COUNT)
+    batch_size: int = Field(256, ge=1, le=MAX_SAMPLES)
     lr: float = Field(1e-3, gt=0, description="Adam")
-    eval_every: int = Field(10, ge=1, description="epochs between real-env evaluations")
-    eval_episodes: int = Field(4, ge=1)
-    seed: int = Field(0, ge=0)
-    torch_threads: int = Field(1, ge=1)
+    eval_every: int = Field(
+        10, ge=1, le=MAX_COUNT, description="epochs between real-env evaluations"
+    )
+    eval_episodes: int = Field(4, ge=1, le=10_000)
+    seed: int = Field(0, ge=0, le=MAX_SEED)
+    torch_threads: int = Field(1, ge=1, le=MAX_THREADS)
