@@ -19,7 +19,7 @@ import gymnasium as gym
 import numpy as np
 
 import mimic.envs  # noqa: F401  (registers the mimic/ ids)
-from mimic import quat
+from mimic.envs.pd_tracking import reference_actions
 
 DEFAULT_CLIPS = ["walk", "run", "jog", "spinkick", "backflip", "cartwheel", "crawl", "roll"]
 
@@ -27,12 +27,7 @@ DEFAULT_CLIPS = ["walk", "run", "jog", "spinkick", "backflip", "cartwheel", "cra
 def reference_action(env) -> np.ndarray:
     """The normalised action whose PD targets are the reference pose at the next step."""
     u = env.unwrapped
-    pose, _ = u._ref.pose_velocity(u._k + 1)
-    smap, amap = u._smap, u._actions
-    physical = np.empty(amap.size)
-    physical[amap._sph] = quat.to_axis_angle(pose[smap.sph_pose])
-    physical[amap._rev] = pose[smap.rev_pose]
-    return np.clip((physical - amap.mean) / amap.half_range, -1.0, 1.0)
+    return reference_actions(u.motion, u._actions, np.array([u._ref.time(u._k + 1)]))[0]
 
 
 def track(clip: str, episodes: int, horizon: float, seed: int, **env_options) -> dict[str, float]:

@@ -26,7 +26,7 @@ from backend.models import MotionUpload
 from backend.schemas import MotionDetail, MotionOut, SourceSkeleton
 from mimic.characters import forward_kinematics
 from mimic.motion import Motion, MotionFormatError, load_motion, shipped_motions
-from mimic.motion.bvh_import import MAX_FPS, Imported, import_bvh_with_source
+from mimic.motion.bvh_import import MAX_FPS, Imported, import_bvh
 
 router = APIRouter(tags=["motions"])
 VIEWER_HZ = 30.0
@@ -152,7 +152,7 @@ def import_upload(
             names[str(map_path)] = joint_map[1]
             options = {**options, "skeleton": str(map_path)}
         try:
-            got = import_bvh_with_source(path, **options)
+            got = import_bvh(path, **options)
         except MotionFormatError as e:
             message = str(e)
             for tmp_name, upload_name in names.items():

@@ -157,7 +157,7 @@ def _import(args: argparse.Namespace) -> int:
     if not 1.0 <= args.fps <= MAX_FPS:
         raise CommandError(f"--fps must be between 1 and {MAX_FPS:g}, got {args.fps:g}")
     try:
-        text, report = import_bvh(
+        got = import_bvh(
             args.file,
             skeleton=args.skeleton,
             fps=args.fps,
@@ -169,7 +169,7 @@ def _import(args: argparse.Namespace) -> int:
         )
     except MotionFormatError as e:
         raise CommandError(str(e)) from None
-    report_file = write_import(args.out, text, report)
+    report, report_file = got.report, write_import(args.out, got.text, got.report)
     src, clip, err = report["source"], report["clip"], report["position_error_m"]
     skate, feet = report["feet"]["skate_cm_per_frame"], report["feet"]
     print(

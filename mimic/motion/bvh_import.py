@@ -87,25 +87,10 @@ def import_bvh(
     loop: str = "auto",
     cleanup: bool = True,
     pd_check: Callable[[Path], dict] | None = None,
-) -> tuple[str, dict]:
-    """(clip file text, report). `pd_check`: a physics check of the clip file (the CLI passes
-    mimic.envs.pd_tracking's; this layer does not load the envs). Raises BvhFormatError for
-    a file or map it cannot use."""
-    got = import_bvh_with_source(path, skeleton, fps, units, up, loop, cleanup, pd_check)
-    return got.text, got.report
-
-
-def import_bvh_with_source(
-    path: str | os.PathLike,
-    skeleton: str = "auto",
-    fps: float = 30.0,
-    units: str = "auto",
-    up: str = "auto",
-    loop: str = "auto",
-    cleanup: bool = True,
-    pd_check: Callable[[Path], dict] | None = None,
 ) -> Imported:
-    """import_bvh's clip and report, and the source joints' positions (for a viewer)."""
+    """The clip, its report and the source joints' positions (for a viewer). `pd_check`: a
+    physics check of the clip file (the CLI passes mimic.envs.pd_tracking's; this layer does
+    not load the envs). Raises BvhFormatError for a file or map it cannot use."""
     if not 1.0 <= fps <= MAX_FPS:
         raise ValueError(f"fps must be between 1 and {MAX_FPS:g}, got {fps!r}")
     sk = load_skeleton("humanoid3d")
