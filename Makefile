@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install run test lint bench frontend warp-parity
+.PHONY: install run prereqs test lint bench frontend warp-parity
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -29,8 +29,13 @@ frontend: $(FRONTEND_DIST)
 run: install frontend
 	$(BIN)/mimiclab serve
 
-# vitest (the dashboard's data transforms), then pytest (its browser tests included)
-test: install frontend
+# The system packages the tests need (README, Quick start), named in one line when missing
+prereqs:
+	@PYTHON=$(PYTHON) scripts/check_prereqs.sh
+
+# vitest (the dashboard's data transforms), then pytest (its browser tests included) with its
+# own throwaway PostgreSQL and Redis unless MIMICLAB_TEST_PG / MIMICLAB_TEST_REDIS name servers
+test: prereqs install frontend
 	cd frontend && npx vitest run
 	$(BIN)/python -m pytest
 

@@ -1,11 +1,11 @@
-"""Helpers for the service's tests and benchmarks: throwaway PostgreSQL databases, worker
-and server subprocesses, and polling. Real parts only: nothing here fakes a database,
-broker or simulator."""
+"""Helpers for the service's tests and benchmarks: throwaway PostgreSQL and Redis servers,
+databases on them, worker and server subprocesses, and polling. Real parts only: nothing here
+fakes a database, broker or simulator."""
 
+import atexit
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import threading
@@ -19,21 +19,69 @@ from typing import Any
 import httpx
 import psycopg
 
-PG_URL = os.environ.get("MIMICLAB_TEST_PG", "postgresql+psycopg://postgres@127.0.0.1:5432/test")
-REDIS_URL = os.environ.get("MIMICLAB_TEST_REDIS", "redis://127.0.0.1:6379")
+from backend.throwaway_servers import PostgresServer, RedisServer
+from backend.throwaway_servers import free_port as free_port  # the tests import it from here
+
 # a synthetic job of a few seconds (about 3.5 ms a step here) that checkpoints every 50 steps
 SYNTHETIC = {"steps": 1000, "work": 50, "checkpoint_every": 50, "rows": 256, "dim": 8, "batch": 16}
+_session: dict[type, PostgresServer | RedisServer] = {}
+_session_lock = threading.Lock()
+
+
+def _session_server(kind: type[PostgresServer] | type[RedisServer]) -> PostgresServer | RedisServer:
+    """One server of a kind per process, started on first use and closed at exit (only by the
+    process that started it: a forked child exiting must not stop its parent's servers)."""
+    with _session_lock:
+        if kind not in _session:
+            server = kind()
+            server.start()
+            owner = os.getpid()
+            atexit.register(lambda: os.getpid() == owner and server.close())
+            _session[kind] = server
+        return _session[kind]
+
+
+def pg_url() -> str:
+    """The tests' PostgreSQL, a server on which they may create databases: MIMICLAB_TEST_PG,
+    else a throwaway server of this process. Never the machine's own unless the variable
+    names it."""
+    return os.environ.get("MIMICLAB_TEST_PG") or _session_server(PostgresServer).url
+
+
+def redis_url() -> str:
+    """The tests' Redis (no database number): MIMICLAB_TEST_REDIS, else a throwaway server."""
+    return os.environ.get("MIMICLAB_TEST_REDIS") or _session_server(RedisServer).url
+
+
+def session_servers() -> list[str]:
+    """The servers this process's tests were given, one line each (for pytest's summary)."""
+    names = ("MIMICLAB_TEST_PG", "MIMICLAB_TEST_REDIS")
+    lines = [f"{name}: {os.environ[name]}" for name in names if os.environ.get(name)]
+    for server in _session.values():
+        lines.append(f"throwaway {type(server).__name__}: 127.0.0.1:{server.port} ({server.root})")
+    return lines
+
+
+def __getattr__(name: str) -> str:
+    # PG_URL and REDIS_URL stay importable names (tests and bench/ import them) but are
+    # resolved on first use, so importing this module starts no server
+    if name == "PG_URL":
+        return pg_url()
+    if name == "REDIS_URL":
+        return redis_url()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @contextmanager
 def pg_database() -> Iterator[str]:
-    """A fresh database next to `test` on the PostgreSQL server, dropped afterwards."""
+    """A fresh database on the tests' PostgreSQL server, dropped afterwards."""
     name = f"mimiclab_{os.getpid()}_{uuid.uuid4().hex[:8]}"
-    admin = PG_URL.replace("postgresql+psycopg://", "postgresql://")
+    server = pg_url()
+    admin = server.replace("postgresql+psycopg://", "postgresql://")
     with psycopg.connect(admin, autocommit=True) as conn:
         conn.execute(f'CREATE DATABASE "{name}"')
     try:
-        yield PG_URL.rsplit("/", 1)[0] + f"/{name}"
+        yield server.rsplit("/", 1)[0] + f"/{name}"
     finally:
         with psycopg.connect(admin, autocommit=True) as conn:
             conn.execute(f'DROP DATABASE IF EXISTS "{name}" WITH (FORCE)')
@@ -49,12 +97,6 @@ def wait_for(cond: Callable[[], Any], timeout: float, what: str, every: float = 
         if time.monotonic() > deadline:
             raise TimeoutError(f"timed out after {timeout} s waiting for {what}")
         time.sleep(every)
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def service_env(home: Path, database_url: str | None, broker_url: str | None, **knobs) -> dict:

@@ -1,9 +1,9 @@
-"""Packages depend one way (docs: /work/shared/DESIGN.md "Layout"): worker -> backend -> mimic.
+"""Packages depend one way (README.md, "Layout"): worker -> backend -> mimic.
 
 Read from the source with `ast`, every import counted, including ones inside functions (a lazy
 import is still a dependency): mimic/ imports neither backend/ nor worker/ nor the service's
 libraries; backend/ never imports worker/ nor the simulator and learners; and no two modules
-of backend/ or worker/ import each other in a circle.
+of backend/, worker/ or mimic/offline/ import each other in a circle.
 """
 
 import ast
@@ -106,10 +106,13 @@ def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
     return None
 
 
-def test_service_modules_import_each_other_without_circles():
-    # (the engine's own file circles are issue 8 item 4's engine part; add "mimic" here when
-    # they are gone)
-    cycle = find_cycle(module_graph(("backend", "worker")))
+# mimic/offline whole; the rest of mimic/ still has package-level circles (a package's
+# __init__ importing its modules, which import the package back: mimic.envs, mimic.cli)
+NO_CIRCLES = ("backend", "worker", "mimic/offline")
+
+
+def test_modules_import_each_other_without_circles():
+    cycle = find_cycle(module_graph(NO_CIRCLES))
     assert cycle is None, " -> ".join(cycle)
 
 

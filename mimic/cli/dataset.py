@@ -34,7 +34,7 @@ def _load(source: str):
 
     from mimic.cli import CommandError
     from mimic.jobs.rundir import RunDir
-    from mimic.offline.dataset import OfflineDataset
+    from mimic.offline.dataset import load_dataset
 
     path = Path(source)
     if path.is_dir() and (path / "checkpoints").is_dir():  # a dataset run directory
@@ -43,7 +43,7 @@ def _load(source: str):
             raise CommandError(f"{source}: the run has no dataset yet (checkpoints/latest)")
         path = latest
     try:
-        return OfflineDataset.load(path)
+        return load_dataset(path)
     except (OSError, ValueError) as e:
         raise CommandError(str(e)) from None
 

@@ -32,7 +32,7 @@ _ENTRY_POINTS = {
     IMITATE_ID: "mimic.envs.imitate:HumanoidImitateEnv",
     AMP_ID: "mimic.envs.amp:HumanoidAMPEnv",
     HEADING_AMP_ID: "mimic.envs.heading:HumanoidHeadingAMPEnv",
-    "mimic/SimEnv-v0": "mimic.offline.sim_env:SimEnv",  # a learned model (issue 10)
+    "mimic/SimEnv-v0": "mimic.offline.sim_env:SimEnv",  # a learned dynamics model (MILO)
 }
 # N characters in one process (vector.py): gymnasium.make_vec(ID, num_envs=N)
 _VECTOR_ENTRY_POINTS = {

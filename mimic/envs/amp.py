@@ -26,6 +26,6 @@ class HumanoidAMPEnv(HumanoidEnv):
             load_motion(motion_path(motion)), 1.0 / control_hz, cls.local_root_amp
         )
 
-    def _reward(self, fallen, amp_obs, task):
+    def _reward(self, fallen, task):
         r_task = task.get("reward_task", 0.0)
         return r_task, {"reward_task": r_task}

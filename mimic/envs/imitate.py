@@ -24,7 +24,7 @@ class HumanoidImitateEnv(HumanoidEnv):
         EzPickle.__init__(self, motion=motion, reward_weights=reward_weights, **kwargs)
         self.reward_weights = check_weights(reward_weights)
 
-    def _reward(self, fallen, amp_obs, task):
+    def _reward(self, fallen, task):
         total, terms = imitation_reward(self._imitation_errors(), self.reward_weights)
         info = {f"reward_{k}": v for k, v in terms.items()}
         return (0.0 if fallen else total), info

@@ -13,7 +13,6 @@ import os
 from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import (
-    BaseModel,
     ConfigDict,
     Field,
     ValidationError,
@@ -31,6 +30,7 @@ from mimic.characters.mjcf import (
 )
 from mimic.errors import field_error, prefixed
 from mimic.motion.library import validated_motion_name
+from mimic.strict_config import StrictModel as _Strict
 
 IMITATE_ID = "mimic/HumanoidImitate-v0"
 AMP_ID = "mimic/HumanoidAMP-v0"
@@ -56,10 +56,6 @@ def extra_env_ids() -> frozenset[str]:
 
 # validation context of a config read back from a checkpoint or policy file
 STORED = "stored"
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
 
 
 class ResetOptionsModel(_Strict):

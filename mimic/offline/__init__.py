@@ -3,6 +3,7 @@ checkpoints, an observation-only expert set from the clip, a dynamics ensemble, 
 env that steps it (`mimic/SimEnv-v0`), MILO and behaviour-cloning baselines.
 
     config.py             the stages' pydantic configs (torch-free; the API validates with them)
+    episodes.py           behaviour episodes (OfflineDataset) in memory and in their .pt file
     dataset.py            behaviour datasets: per-checkpoint statistics, bands, Table 6.1 stats
     minari_io.py          the same datasets in the Farama Minari format
     expert_set.py         (s, s') from kinematic playback of the clip

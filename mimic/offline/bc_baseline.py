@@ -18,7 +18,7 @@ from mimic.learn.bc import gaussian_nll
 from mimic.learn.checkpoint import load_checkpoint, save_checkpoint
 from mimic.learn.config import BCConfig, ExpertConfig, TrainConfig
 from mimic.offline.config import BCStageConfig
-from mimic.offline.dataset import OfflineDataset
+from mimic.offline.dataset import load_dataset
 from mimic.offline.milo import build_policy, to_policy_units
 
 
@@ -45,7 +45,7 @@ def run_bc(
     torch.set_num_threads(cfg.torch_threads)
     torch.manual_seed(cfg.seed)
     generator = torch.Generator().manual_seed(cfg.seed)
-    dataset = OfflineDataset.load(cfg.dataset)
+    dataset = load_dataset(cfg.dataset)
     env = dataset.env
     data = dataset.transitions()
     spec, policy, scaling = build_policy(cfg.policy, data, env)

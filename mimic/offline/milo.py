@@ -29,7 +29,7 @@ from mimic.learn.env_factory import ActionScaling, deepmimic_action_units, make_
 from mimic.learn.networks import ValueFunction
 from mimic.learn.policy import PolicySpec
 from mimic.offline.config import MiloConfig
-from mimic.offline.dataset import OfflineDataset
+from mimic.offline.dataset import load_dataset
 from mimic.offline.discriminators import NeuralCost, RFFCost, TransitionFeatures
 from mimic.offline.expert_set import expert_transitions
 
@@ -102,7 +102,7 @@ class Milo:
         torch.set_num_threads(cfg.torch_threads)
         torch.manual_seed(cfg.seed)
         self.generator = torch.Generator().manual_seed(cfg.seed)
-        self.dataset = OfflineDataset.load(cfg.dataset)
+        self.dataset = load_dataset(cfg.dataset)
         env_spec = self.dataset.env
         self.env_spec = env_spec
         self.data = self.dataset.transitions()

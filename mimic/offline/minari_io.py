@@ -10,7 +10,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from mimic.offline.dataset import Episode, OfflineDataset
+from mimic.offline.episodes import Episode, OfflineDataset
 
 
 def _spaces(dataset: OfflineDataset) -> tuple[gym.spaces.Box, gym.spaces.Box]:

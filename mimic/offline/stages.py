@@ -82,7 +82,7 @@ def run_dynamics(cfg: DynamicsConfig, ctx) -> dict[str, Any]:
     from mimic.jobs.context import JobStopped
     from mimic.learn.checkpoint import load_checkpoint
     from mimic.learn.evaluate import write_eval_record
-    from mimic.offline.dataset import OfflineDataset
+    from mimic.offline.dataset import load_dataset
     from mimic.offline.dynamics import Ensemble, EnsembleTrainer, fit_ensemble, replay_error
 
     run_dir = ctx.run_dir
@@ -90,7 +90,7 @@ def run_dynamics(cfg: DynamicsConfig, ctx) -> dict[str, Any]:
     torch.set_num_threads(cfg.torch_threads)
     torch.manual_seed(cfg.seed)
     try:
-        dataset = OfflineDataset.load(cfg.dataset)
+        dataset = load_dataset(cfg.dataset)
     except (OSError, ValueError) as e:
         raise ConfigError("dataset", str(e)) from None
     train_idx, val_idx = _split(dataset, cfg.validation_fraction, cfg.seed)

@@ -17,7 +17,7 @@ from backend.db import Database  # noqa: E402
 from backend.models import Base  # noqa: E402
 from backend.queue import JobQueue  # noqa: E402
 from backend.settings import Settings  # noqa: E402
-from backend.testing import REDIS_URL, pg_database  # noqa: E402
+from backend.testing import pg_database, redis_url  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -55,7 +55,7 @@ def make_service(backend: str, tmp_path, pg_url_factory) -> Service:
         settings = Settings(
             home=tmp_path / "home",
             database_url=pg_url_factory(),
-            broker_url=f"{REDIS_URL}/11",
+            broker_url=f"{redis_url()}/11",
             queue=f"mimiclab-test-{uuid.uuid4().hex[:8]}",
             allowed_hosts=["testserver"],
         )

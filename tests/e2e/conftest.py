@@ -19,9 +19,9 @@ from backend.models import Job  # noqa: E402
 from backend.queue import JobQueue  # noqa: E402
 from backend.settings import Settings  # noqa: E402
 from backend.testing import (  # noqa: E402
-    REDIS_URL,
     Proc,
     pg_database,
+    redis_url,
     service_env,
     start_worker,
     wait_for,
@@ -107,7 +107,7 @@ def stack_factory():
 def redis_pg_stack(tmp_path):
     queue = f"mimiclab-e2e-{uuid.uuid4().hex[:8]}"
     with pg_database() as url:
-        stack = make_stack(tmp_path, url, f"{REDIS_URL}/12", queue)
+        stack = make_stack(tmp_path, url, f"{redis_url()}/12", queue)
         yield stack
         stack.close()
-    redis.Redis.from_url(f"{REDIS_URL}/12").delete(queue)
+    redis.Redis.from_url(f"{redis_url()}/12").delete(queue)

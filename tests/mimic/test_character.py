@@ -13,7 +13,7 @@ from mimic.characters.skeleton import DATA_DIR
 from mimic.motion import load_motion, motion_path, shipped_motions
 
 ALL_CLIPS = sorted(shipped_motions())
-BULLET_INERTIA = {  # deepmimic-spec.md §2.2
+BULLET_INERTIA = {  # as Bullet computes them from the shapes (README, "The humanoid in MuJoCo")
     "root": (0.01944,) * 3,
     "chest": (0.06776,) * 3,
     "neck": (0.00840,) * 3,
@@ -247,7 +247,8 @@ def test_joint_positions_equal_direct_forward_kinematics(character, name):
 
 
 def test_zero_pose_joint_positions(character):
-    """deepmimic-spec.md §2.1: zero-pose joint positions relative to the root."""
+    """Zero-pose joint positions relative to the root: the Attach offsets of humanoid3d.txt
+    summed down the tree (neck: chest 0.236151 + neck 0.223894)."""
     pose = np.zeros(43)
     for s in (3, 7, 11, 15, 20, 24, 29, 34, 38):
         pose[s] = 1.0

@@ -8,7 +8,7 @@ import pytest
 from mimic import quat
 from mimic.motion import MotionFormatError, load_motion, motion_path, shipped_motions
 
-# frames, duration (s), loop: deepmimic-spec.md §1.2
+# frames, duration (s), loop: the clip table of motions/README.md
 SPEC_TABLE = {
     "backflip": (29, 1.75, "wrap"),
     "cartwheel": (164, 2.7166, "wrap"),

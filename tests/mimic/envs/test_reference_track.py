@@ -140,4 +140,4 @@ def test_a_lifted_start_leaves_the_reference_at_the_clips_heights():
         if sim[1] > clip_root[1] + 1e-6:
             lifted += 1
             np.testing.assert_allclose(sim[[0, 2]], clip_root[[0, 2]], atol=1e-9)
-    assert lifted >= 5  # the run clip's RSI starts penetrate often (issue 22: ~half)
+    assert lifted >= 5  # the run clip's RSI starts penetrate often (about half of them)

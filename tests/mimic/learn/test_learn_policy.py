@@ -65,7 +65,7 @@ def test_worker_and_learner_log_probabilities_agree(tmp_path):
         obs, actions = torch.as_tensor(batch.obs), torch.as_tensor(batch.actions)
         with torch.no_grad():
             learner = trainer.policy.log_prob(obs, actions).numpy()
-            # what a policy with the default floor (the bug of issue 8) would have computed
+            # what a copy rebuilt with the default floor (as rollout workers once did) would compute
             stale = trainer.spec.build()
             stale.load_state_dict(trainer.policy.state_dict())
             stale.obs_norm.std_floor.fill_(0.02)

@@ -4,7 +4,7 @@ import minari
 import numpy as np
 import pytest
 
-from mimic.offline.dataset import OfflineDataset
+from mimic.offline.dataset import OfflineDataset, load_dataset
 from mimic.offline.minari_io import read_minari, write_minari
 
 
@@ -19,7 +19,7 @@ def test_round_trip_keeps_every_number(dataset_run, tmp_path):
         np.testing.assert_array_equal(a.actions, b.actions)
         np.testing.assert_array_equal(a.fallen, b.fallen)
         assert (a.terminated, a.dtw_cost, a.source) == (b.terminated, b.dtw_cost, b.source)
-    assert OfflineDataset.load(path).num_transitions == data.num_transitions  # a dir loads too
+    assert load_dataset(path).num_transitions == data.num_transitions  # a dir loads too
 
 
 def test_minari_itself_reads_the_dataset_the_stage_wrote(dataset_run):

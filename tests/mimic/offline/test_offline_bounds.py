@@ -1,5 +1,5 @@
-"""The offline kinds' sizes are bounded like the training config's (issue 16, item 8): each of
-the probe's values is refused at its field, and a dataset that cannot fit the job memory
+"""The offline kinds' sizes are bounded like the training config's: each of the adversarial
+probe's values is refused at its field, and a dataset that cannot fit the job memory
 limit is refused before it is built."""
 
 import pytest
