@@ -3,6 +3,10 @@
 A token has 256 bits of entropy, so a fast hash is enough: there is nothing to brute-force
 that a slow password hash would protect.
 
+A sign-in link carries a one-time code, never a token: the dashboard exchanges it (POST
+/api/auth/exchange) for a new token of its own, once, within SIGNIN_CODE_TTL; a browser's
+history keeps only a spent code.
+
 `Authenticate` checks the token of every /api request but the public ones from its headers
 alone, outermost of the API's limits: a request without a valid token is answered 401 before
 a byte of its body is read or a place of the in-flight gate is taken (backend/gate.py).
@@ -14,8 +18,9 @@ from datetime import timedelta
 from typing import Annotated
 
 from anyio import to_thread
-from fastapi import Depends, HTTPException, Request
+from fastapi import APIRouter, Depends, HTTPException, Request
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from pydantic import BaseModel, ConfigDict, Field
 from sqlalchemy import select, update
 from sqlalchemy.exc import OperationalError
 from sqlalchemy.exc import TimeoutError as PoolTimeout
@@ -23,10 +28,12 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 
 from backend.db import Database
 from backend.gate import send_json
-from backend.models import ApiToken, utcnow
+from backend.models import ApiToken, SigninCode, utcnow
 
 PREFIX = "mlt_"
 PREFIX_LEN = 10  # characters of a token kept in clear to name it in listings
+CODE_PREFIX = "mlc_"
+SIGNIN_CODE_TTL = timedelta(minutes=15)
 bearer = HTTPBearer(auto_error=False, description="a token from `mimiclab token create`")
 
 
@@ -36,10 +43,63 @@ def hash_token(token: str) -> str:
 
 def create_token(db: Database, name: str) -> str:
     """A new token; only its digest is stored, so this is the one time it can be shown."""
-    token = PREFIX + secrets.token_urlsafe(32)
     with db.session() as s:
-        s.add(ApiToken(name=name, token_hash=hash_token(token), prefix=token[:PREFIX_LEN]))
+        return _add_token(s, name)
+
+
+def _add_token(s, name: str) -> str:
+    token = PREFIX + secrets.token_urlsafe(32)
+    s.add(ApiToken(name=name, token_hash=hash_token(token), prefix=token[:PREFIX_LEN]))
     return token
+
+
+def create_signin_code(db: Database, name: str, ttl: timedelta = SIGNIN_CODE_TTL) -> str:
+    """A code for a sign-in link: exchanged once within `ttl` for a new token `name`."""
+    code = CODE_PREFIX + secrets.token_urlsafe(24)
+    with db.session() as s:
+        s.add(SigninCode(code_hash=hash_token(code), name=name, expires_at=utcnow() + ttl))
+    return code
+
+
+def exchange_signin_code(db: Database, code: str) -> str | None:
+    """The new token for an unused, unexpired code (spending it), else None. One conditional
+    UPDATE: of two racing exchanges of a code, one wins."""
+    digest, now = hash_token(code), utcnow()
+    with db.session() as s:
+        spent = s.execute(
+            update(SigninCode)
+            .where(
+                SigninCode.code_hash == digest,
+                SigninCode.used_at.is_(None),
+                SigninCode.expires_at > now,
+            )
+            .values(used_at=now)
+        ).rowcount
+        if not spent:
+            return None
+        name = s.scalar(select(SigninCode.name).where(SigninCode.code_hash == digest))
+        return _add_token(s, name)
+
+
+signin = APIRouter(tags=["auth"])
+
+
+class SigninExchange(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    code: str = Field(min_length=1, max_length=200, description="the code of a sign-in link")
+
+
+class SigninToken(BaseModel):
+    token: str
+
+
+@signin.post("/auth/exchange", responses={401: {"description": "unknown, used or expired code"}})
+def exchange(body: SigninExchange, request: Request) -> SigninToken:
+    """A sign-in link's one-time code for a token (public: the code is the credential)."""
+    token = exchange_signin_code(request.app.state.db, body.code)
+    if token is None:
+        raise HTTPException(401, "sign-in code unknown, already used or expired")
+    return SigninToken(token=token)
 
 
 def list_tokens(db: Database, include_revoked: bool = False) -> list[ApiToken]:
@@ -98,9 +158,7 @@ def token_id(db: Database, token: str) -> int | None:
     return found.id
 
 
-PUBLIC = frozenset(
-    {"/api/health", "/api/ready", "/api/openapi.json", "/api/docs", "/api/docs/oauth2-redirect"}
-)
+PUBLIC = frozenset({"/api/health", "/api/ready", "/api/openapi.json", "/api/auth/exchange"})
 CHALLENGE = {"www-authenticate": "Bearer"}
 
 

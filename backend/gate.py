@@ -174,8 +174,6 @@ HEADERS = [
     (b"x-frame-options", b"DENY"),
     (b"referrer-policy", b"no-referrer"),
 ]
-# Swagger UI (/api/docs) loads its script and styles from a CDN: no policy there
-NO_CSP = frozenset({"/api/docs", "/api/docs/oauth2-redirect"})
 
 
 class SecurityHeaders:
@@ -186,9 +184,7 @@ class SecurityHeaders:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        extra = list(HEADERS)
-        if scope["path"] not in NO_CSP:
-            extra.append((b"content-security-policy", CSP.encode()))
+        extra = [*HEADERS, (b"content-security-policy", CSP.encode())]
 
         async def with_headers(message: Message) -> None:
             if message["type"] == "http.response.start":

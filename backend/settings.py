@@ -6,6 +6,7 @@ and broker; every other knob is MIMICLAB_<NAME>.
 """
 
 import os
+import tempfile
 from functools import lru_cache
 from pathlib import Path
 from typing import Literal
@@ -38,6 +39,9 @@ class Settings(BaseSettings):
     requeue_grace_s: float = Field(30.0, ge=0, description="queued message lost after")
     cancel_grace_s: float = Field(30.0, ge=0, description="SIGTERM -> SIGKILL of the job's group")
     max_attempts: int = Field(3, ge=1)
+    home_retry_wait_s: float = Field(
+        60.0, ge=0, description="a run the home could not take waits this long for it, then retries"
+    )
     worker_concurrency: int = Field(1, ge=1)
     eval_clips: bool = Field(True, description="render a clip at each checkpoint of `train`")
     eval_clip_seconds: float = Field(5.0, gt=0, le=120)
@@ -96,7 +100,17 @@ class Settings(BaseSettings):
     run_memory_limit_mb: int = Field(
         default_factory=lambda: _default_run_memory_mb(),
         ge=0,
-        description="address-space limit of one run (RLIMIT_AS); 0: none",
+        description="resident memory of all of a run's processes together, renders included "
+        "(the supervisor fails the job above it; each process also gets it as RLIMIT_DATA); "
+        "0: none",
+    )
+    # per-job quotas (worker.quotas): a job over one fails, naming it; 0: none
+    job_max_run_dir_mb: int = Field(20 << 10, ge=0, description="bytes of a job's run directory")
+    job_max_checkpoints_per_min: int = Field(
+        60, ge=0, description="checkpoints a run may write within any 60 s"
+    )
+    job_max_metric_rows: int = Field(
+        5_000_000, ge=0, description="metric rows a job may store over all its attempts"
     )
     worker_restart_backoff_max_s: float = Field(
         30.0, gt=0, description="`serve` restarts a dead worker after 1, 2, 4, ... s up to this"
@@ -135,6 +149,17 @@ class Settings(BaseSettings):
     @property
     def broker_folder(self) -> Path:
         return self.home / "broker"
+
+
+def unwritable(folder: Path) -> str | None:
+    """Why no file can be made in folder now (a probe file, made and removed); None: it can."""
+    try:
+        fd, name = tempfile.mkstemp(prefix=".probe-", dir=folder)
+        os.close(fd)
+        os.unlink(name)
+    except OSError as e:
+        return f"{type(e).__name__}: {e}"
+    return None
 
 
 def _default_run_memory_mb() -> int:

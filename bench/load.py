@@ -11,14 +11,19 @@ Per mode (embedded: SQLite + filesystem transport; Redis + PostgreSQL), one burs
   what the slow ones got (401 without a token, 408 after the body deadline with one);
 - --streams live streams (SSE) of one running job, then 50 concurrent reads timed while they
   are open, and one stream more than the per-token limit (429);
+- --ready-probes unauthenticated connections asking `/api/ready` each every --ready-every s
+  (default 1; 0: back to back, a flood that any route would make): reads of `GET /api/jobs`
+  one after another for 3 s (10 at least), timed alone (once the worker is idle) and then
+  while the probes run, and the ratio of the two;
 while a probe asks `/api/health` every 0.25 s throughout. Prints the status codes
 ("timeout" = no answer within --timeout s), p50/p99/max latency per burst, the health
 probe's p50/max, and the load average; the last line is one JSON object.
 Goal (issue 11): 200 concurrent reads with 0 errors and p99 < 2 s; every submit answered and
 stored exactly once; /api/health within 1 s throughout. Issue 16: neither slow bodies nor open
-streams slow the reads down.
+streams nor a crowd of readiness probes (300 made a read 14x slower) slow the reads down.
 Run: .venv/bin/python bench/load.py [--reads 50,100,200] [--submits 50] [--uploads 10]
-     [--slow-bodies 32] [--streams 200]
+     [--slow-bodies 32] [--streams 200] [--ready-probes 300] [--ready-every 1];
+     0 (or --reads "") skips a case.
 """
 
 import argparse
@@ -43,6 +48,8 @@ from backend.testing import REDIS_URL, Proc, free_port, pg_database, service_env
 REPO = Path(__file__).resolve().parents[1]
 MIMICLAB = [sys.executable, "-c", "import sys; from backend.cli import main; sys.exit(main())"]
 CLIP = (REPO / "motions" / "humanoid3d_walk.txt").read_bytes()
+# the readiness case times reads one after another for this long, and at least this many
+READ_WINDOW_S, MIN_READS = 3.0, 10
 
 
 def pct(values: list[float], q: float) -> float:
@@ -136,27 +143,18 @@ async def run_mode(server: Server, args) -> dict:
         out[f"reads_{n}"] = summary(res)
         print(f"  {n:>3} concurrent GET /api/jobs   {fmt(out[f'reads_{n}'])}", flush=True)
 
-    def submit(c, i):
-        body = {"kind": "synthetic", "config": {"steps": 1}, "name": f"load-{tag}-{i}"}
-        return timed(c, "POST", "/api/jobs", json=body)
+    if args.submits:
+        out["submits"] = await submits(server, args, tag)
+    if args.uploads:
 
-    res = await burst(server, args.submits, args.timeout, submit)
-    stored = await count_stored(server, f"load-{tag}-")
-    out["submits"] = {**summary(res), "stored": stored}
-    print(
-        f"  {args.submits:>3} concurrent submits         {fmt(out['submits'])}"
-        f"  stored {sum(stored.values())} ({len(stored)} distinct names,"
-        f" max {max(stored.values(), default=0)} per name)",
-        flush=True,
-    )
+        def upload(c, i):
+            files = {"file": (f"load{tag}{i}.txt", CLIP)}
+            return timed(c, "POST", "/api/motions", files=files)
 
-    def upload(c, i):
-        files = {"file": (f"load{tag}{i}.txt", CLIP)}
-        return timed(c, "POST", "/api/motions", files=files)
-
-    res = await burst(server, args.uploads, args.timeout, upload)
-    out["uploads"] = summary(res)
-    print(f"  {args.uploads:>3} concurrent uploads         {fmt(out['uploads'])}", flush=True)
+        out["uploads"] = summary(await burst(server, args.uploads, args.timeout, upload))
+        print(f"  {args.uploads:>3} concurrent uploads         {fmt(out['uploads'])}", flush=True)
+    if args.ready_probes:
+        out["ready_probes"] = await with_ready_probes(server, args)
     if args.slow_bodies:
         out["slow_bodies"] = await with_slow_bodies(server, args)
     if args.streams:
@@ -181,8 +179,101 @@ async def run_mode(server: Server, args) -> dict:
     return out
 
 
+async def submits(server: Server, args, tag: str) -> dict:
+    def submit(c, i):
+        body = {"kind": "synthetic", "config": {"steps": 1}, "name": f"load-{tag}-{i}"}
+        return timed(c, "POST", "/api/jobs", json=body)
+
+    res = await burst(server, args.submits, args.timeout, submit)
+    stored = await count_stored(server, f"load-{tag}-")
+    out = {**summary(res), "stored": stored}
+    print(
+        f"  {args.submits:>3} concurrent submits         {fmt(out)}"
+        f"  stored {sum(stored.values())} ({len(stored)} distinct names,"
+        f" max {max(stored.values(), default=0)} per name)",
+        flush=True,
+    )
+    return out
+
+
 async def reads(server: Server, args) -> list[tuple[str, float]]:
     return await burst(server, 50, args.timeout, lambda c, i: timed(c, "GET", "/api/jobs"))
+
+
+async def one_at_a_time(server: Server, args) -> list[tuple[str, float]]:
+    """Reads of the job list in a row on one connection: the latency a person sees."""
+    out, t0 = [], time.perf_counter()
+    async with httpx.AsyncClient(
+        base_url=server.url, headers=server.auth, timeout=args.timeout
+    ) as c:
+        while len(out) < MIN_READS or time.perf_counter() - t0 < READ_WINDOW_S:
+            out.append(await timed(c, "GET", "/api/jobs"))
+    return out
+
+
+async def settle(server: Server) -> None:
+    """Until the worker has no job left (two minutes at most): the earlier cases' jobs must
+    not run during one of the two timings and not the other."""
+    async with httpx.AsyncClient(base_url=server.url, headers=server.auth, timeout=60) as c:
+        for _ in range(600):
+            counts = (await c.get("/api/dashboard/jobs", params={"limit": 1})).json()["counts"]
+            if not counts.get("queued") and not counts.get("running"):
+                return
+            await asyncio.sleep(0.2)
+
+
+async def ready_prober(port: int, every: float, stop: asyncio.Event, codes: Counter) -> None:
+    """`GET /api/ready` without a token on one kept-alive connection, `every` s apart (0: back
+    to back); raw HTTP/1.1 so that 300 of them cost the client little of the server's cores."""
+    try:
+        reader, writer = await asyncio.open_connection("127.0.0.1", port)
+    except OSError:
+        codes["refused"] += 1
+        return
+    try:
+        while not stop.is_set():
+            writer.write(b"GET /api/ready HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
+            status, length = await reader.readline(), 0
+            while (line := await reader.readline()) not in (b"\r\n", b""):
+                if line.lower().startswith(b"content-length:"):
+                    length = int(line.split(b":", 1)[1])
+            await reader.readexactly(length)
+            codes[status.split(b" ")[1].decode() if status.startswith(b"HTTP/") else "closed"] += 1
+            if every:
+                await asyncio.sleep(every)
+    except (ConnectionError, asyncio.IncompleteReadError):
+        codes["closed"] += 1
+    finally:
+        writer.close()
+
+
+async def with_ready_probes(server: Server, args) -> dict:
+    await settle(server)
+    alone = await one_at_a_time(server, args)
+    stop, codes = asyncio.Event(), Counter()
+
+    async def probe(i: int) -> None:
+        await asyncio.sleep(i / args.ready_probes * args.ready_every)  # out of step
+        await ready_prober(server.port, args.ready_every, stop, codes)
+
+    probes = [asyncio.create_task(probe(i)) for i in range(args.ready_probes)]
+    await asyncio.sleep(1 + args.ready_every)  # all of them connected and asking
+    before, t0 = sum(codes.values()), time.perf_counter()
+    probed = await one_at_a_time(server, args)
+    rate = (sum(codes.values()) - before) / (time.perf_counter() - t0)
+    stop.set()
+    await asyncio.gather(*probes)
+    out = {"alone": summary(alone), "probed": summary(probed), "probe_codes": dict(codes)}
+    out["ratio"] = {q: round(out["probed"][q] / out["alone"][q], 2) for q in ("p50_s", "p99_s")}
+    print(f"  {len(alone):>3} reads in a row, alone      {fmt(out['alone'])}", flush=True)
+    print(
+        f"  {len(probed):>3} reads in a row, {args.ready_probes} /api/ready probes"
+        f" (each every {args.ready_every} s) {fmt(out['probed'])}"
+        f"  ratio p50 {out['ratio']['p50_s']}x p99 {out['ratio']['p99_s']}x;"
+        f" probes answered {dict(sorted(codes.items()))} ({rate:.0f}/s while timed)",
+        flush=True,
+    )
+    return out
 
 
 async def slow_body(port: int, auth: dict | None, stop: asyncio.Event) -> str:
@@ -297,10 +388,12 @@ def main() -> None:
     ap.add_argument("--uploads", type=int, default=10)
     ap.add_argument("--slow-bodies", type=int, default=32, help="0: none")
     ap.add_argument("--streams", type=int, default=200, help="0: none")
+    ap.add_argument("--ready-probes", type=int, default=300, help="0: none")
+    ap.add_argument("--ready-every", type=float, default=1.0, help="s; 0: back to back")
     ap.add_argument("--timeout", type=float, default=30.0, help="client time-out per request")
     ap.add_argument("--modes", default="embedded,redis_pg")
     args = ap.parse_args()
-    args.reads = [int(n) for n in args.reads.split(",")]
+    args.reads = [int(n) for n in args.reads.split(",") if n]
     results: dict = {"load_average_start": os.getloadavg()}
     print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f}", flush=True)
     with tempfile.TemporaryDirectory() as tmp, pg_database() as pg_url:

@@ -13,7 +13,8 @@ their own cadence and a budget per job (worker settings, documented in README "S
   checkpoint, which is always rendered before the job is marked finished;
 - a checkpoint whose bytes equal those of the last one rendered is not rendered again.
 
-Renders run in their own process group, which dies with the worker.
+Renders run in their own process group, which dies with the worker, under the run's memory
+cap (and their memory counts towards the run's total: worker.quotas).
 """
 
 import hashlib
@@ -25,7 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from worker.ingest import checkpoint_step
-from worker.processes import die_with_parent, kill_group
+from worker.processes import kill_group, run_preexec
 
 CLIP_NAME = re.compile(r"^eval_(\d+)$")
 
@@ -64,9 +65,12 @@ class EvalClips:
         timeout_s: float,
         cadence: ClipCadence,
         stored: set[str] = frozenset(),
+        memory_limit_mb: int = 0,
     ):
-        """`stored`: clip names the job already has in the database (earlier attempts)."""
+        """`stored`: clip names the job already has in the database (earlier attempts);
+        `memory_limit_mb`: each render's RLIMIT_DATA (0: none)."""
         self.run_dir, self.command = run_dir, command
+        self.preexec = run_preexec(memory_limit_mb)
         self.seconds, self.timeout_s, self.cadence = seconds, timeout_s, cadence
         names = stored | {p.stem for p in (run_dir / "clips").glob("eval_*.mp4")}
         self.rendered = {int(m.group(1)) for n in names if (m := CLIP_NAME.match(n))}
@@ -126,7 +130,7 @@ class EvalClips:
                 stdout=log,
                 stderr=subprocess.STDOUT,
                 start_new_session=True,
-                preexec_fn=die_with_parent,
+                preexec_fn=self.preexec,
             )
         self.started = time.monotonic()
 

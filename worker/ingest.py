@@ -4,6 +4,10 @@ metrics.jsonl is tailed by byte offset; a file replaced by a resume's truncation
 or shorter) is re-read from the start, and (job, name, step) uniqueness drops the rows
 already stored. Checkpoints appear by atomic rename, so a listed file is complete. Clips are
 taken once their MP4 is finished (worker.mp4) and unchanged since the previous look.
+
+A poll does a bounded amount of work (a chunk of the log, checkpoints until its deadline): a
+run that writes faster than the database takes it must not keep the supervisor from its
+heartbeat and its cancel check. The metric rows a job may store are capped (`max_rows`).
 """
 
 import hashlib
@@ -11,6 +15,7 @@ import json
 import math
 import os
 import re
+import time
 from pathlib import Path
 from typing import Any
 
@@ -18,11 +23,12 @@ from sqlalchemy import func, select, update
 
 from backend.db import Database
 from backend.metricstore import insert_metrics
-from backend.models import Checkpoint, Clip, Job
+from backend.models import Checkpoint, Clip, Job, Metric
 from backend.retention import Retention, eval_value, prune
 from worker.mp4 import is_complete_mp4
 
 CHECKPOINT_NAME = re.compile(r"^ckpt_(\d+)\.pt$")
+METRICS_CHUNK = 1 << 20  # bytes of metrics.jsonl read by one look
 
 
 def checkpoint_step(filename: str) -> int | None:
@@ -60,11 +66,14 @@ class RunIngest:
         run_dir: Path,
         retention: Retention | None = None,
         eval_key: str = "return.mean",
+        max_rows: int = 0,
     ):
         """`retention`: which checkpoints the database keeps (None: all of them); `eval_key`:
-        the number of a checkpoint's evaluation record that ranks it."""
+        the number of a checkpoint's evaluation record that ranks it; `max_rows`: metric rows
+        the job may store over all its attempts (0: no cap)."""
         self.db, self.job_id, self.run_dir = db, job_id, run_dir
-        self.retention, self.eval_key = retention, eval_key
+        self.retention, self.eval_key, self.max_rows = retention, eval_key, max_rows
+        self.rows_refused = False  # the run logged rows past max_rows
         self._offset = 0
         self._inode: int | None = None
         self._clip_seen: dict[str, tuple[int, int]] = {}  # name -> (size, mtime_ns) last look
@@ -83,32 +92,52 @@ class RunIngest:
             self._clips = dict(
                 s.execute(select(Clip.name, Clip.sha256).where(Clip.job_id == job_id)).all()
             )
+            self.rows = (
+                s.scalar(select(func.count()).select_from(Metric).where(Metric.job_id == job_id))
+                if max_rows
+                else 0
+            )
 
     @property
     def clip_names(self) -> set[str]:
         """Names of the job's clips in the database."""
         return set(self._clips)
 
-    def poll(self, final: bool = False) -> None:
-        self.metrics()
-        self.checkpoints()
+    def poll(
+        self, final: bool = False, budget_s: float | None = None, newest: int | None = None
+    ) -> bool:
+        """Store what is new, for about `budget_s` seconds at most (None: all of it); whether
+        it is all stored. `newest`: of the checkpoints not stored yet, only the newest N."""
+        deadline = None if budget_s is None else time.monotonic() + budget_s
+        done = self.metrics(deadline)
+        done = self.checkpoints(deadline, newest) and done
         self.clips(final)
+        return done
 
     # -- metrics -------------------------------------------------------------------------
-    def metrics(self) -> int:
+    def metrics(self, deadline: float | None = None) -> bool:
+        """Store the log's new rows in chunks until the deadline; whether it is all read."""
+        while (more := self._metrics_chunk()) and (deadline is None or time.monotonic() < deadline):
+            pass
+        return not more
+
+    def _metrics_chunk(self) -> bool:
+        """Store one chunk of new rows; whether more of the log is left to read."""
         path = self.run_dir / "metrics.jsonl"
         try:
             st = path.stat()
         except FileNotFoundError:
-            return 0
+            return False
         if st.st_ino != self._inode or st.st_size < self._offset:
             self._inode, self._offset = st.st_ino, 0  # replaced by a truncation: start over
         if st.st_size == self._offset:
-            return 0
+            return False
         with path.open("rb") as f:
             f.seek(self._offset)
-            chunk = f.read(st.st_size - self._offset)
+            chunk = f.read(min(st.st_size - self._offset, METRICS_CHUNK))
         end = chunk.rfind(b"\n") + 1  # only whole lines; the rest is still being written
+        if end == 0 and len(chunk) == METRICS_CHUNK:
+            end = len(chunk)  # one line longer than a chunk: no metrics row, skip it
         rows: list[dict[str, Any]] = []
         for line in chunk[:end].splitlines():
             try:
@@ -117,23 +146,34 @@ class RunIngest:
                 continue  # a line cut short by a kill, then overwritten by the resume
             if isinstance(row, dict):
                 rows.extend(metric_rows(self.job_id, row))
+        if self.max_rows and self.rows + len(rows) > self.max_rows:
+            rows, self.rows_refused = rows[: max(0, self.max_rows - self.rows)], True
         if rows:
             insert_metrics(self.db, rows)
+            self.rows += len(rows)
         self._offset += end  # after the insert: a database error re-reads these lines
-        return len(rows)
+        return len(chunk) == METRICS_CHUNK
 
     # -- checkpoints ---------------------------------------------------------------------
-    def checkpoints(self) -> None:
+    def checkpoints(self, deadline: float | None = None, newest: int | None = None) -> bool:
+        """Store new checkpoints, oldest first, until the deadline; whether all are stored.
+        `newest`: only the newest N of them (a stopped run's backlog; the rest never are)."""
         folder = self.run_dir / "checkpoints"
         if not folder.is_dir():
-            return
-        changed = self._score()
+            return True
+        changed, done = self._score(), True
+        new = []
         for path in sorted(folder.iterdir()):
             step = checkpoint_step(path.name)
             if step is None or path.name in self._checkpoints:
                 continue
             if self._floor is not None and step <= self._floor:
                 continue  # stored once, then pruned by the retention policy
+            new.append((step, path))
+        for step, path in sorted(new)[-newest:] if newest else sorted(new):
+            if deadline is not None and time.monotonic() > deadline:
+                done = False
+                break
             try:
                 data = path.read_bytes()
             except FileNotFoundError:  # pruned by the run meanwhile
@@ -165,6 +205,7 @@ class RunIngest:
             with self.db.session() as s:
                 for name in prune(s, self.job_id, self.retention):
                     self._unscored.pop(name, None)
+        return done
 
     def _eval_value(self, step: int) -> float | None:
         """The run's evaluation of the checkpoint at `step`: eval/iter_<step>.json, or the

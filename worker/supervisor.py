@@ -4,8 +4,11 @@ The loop heartbeats the job row, ingests what the run writes, and obeys the data
 cancel flag or a stopping worker gets SIGTERM (the run checkpoints and exits 3) and, after
 the grace period, SIGKILL of the whole group. A job taken from us by reconciliation is
 killed at once. The child dies with this process (PR_SET_PDEATHSIG), so a worker killed
-with -9 leaves no run behind writing into a directory that a new attempt resumes from; its
-memory is capped (run_memory_limit_mb). A stopping worker claims nothing (the job stays
+with -9 leaves no run behind writing into a directory that a new attempt resumes from. The
+job's quotas (worker.quotas: run-directory bytes, checkpoint rate, metric rows, the memory of
+all its processes) are checked at every poll, and a job over one fails naming it. Each poll
+ingests for at most INGEST_BUDGET_S, so a run that floods its directory cannot keep the loop
+from its heartbeat or from a cancel. A stopping worker claims nothing (the job stays
 queued for the next worker), and a run interrupted by a stopping worker is re-queued however
 it ended. The database may go away for a while (a restart): the run goes on, and the
 supervisor catches up when it is back.
@@ -28,17 +31,19 @@ from backend.metricstore import forget_metrics_after
 from backend.models import CANCELLED, FAILED, SUCCEEDED, Checkpoint, Job, Worker
 from backend.queue import JobQueue, queue_kinds
 from backend.retention import Retention
-from backend.settings import Settings
+from backend.settings import Settings, unwritable
 from mimic.atomic import write_atomic
 from mimic.jobs import RunDir
-from mimic.jobs.context import EXIT_BAD_CONFIG, EXIT_OK, EXIT_STOPPED
+from mimic.jobs.context import EXIT_BAD_CONFIG, EXIT_OK, EXIT_STOPPED, EXIT_UNWRITABLE
 from mimic.jobs.rundir import ForeignRunDir
 from worker.evalclips import ClipCadence, EvalClips
 from worker.ingest import RunIngest, checkpoint_step, log_tail, read_progress, read_result
 from worker.processes import is_run_of, kill_group, mimic_command, run_preexec
+from worker.quotas import RunQuotas
 
 log = logging.getLogger("mimiclab.worker")
 DB_OUTAGE_S = 600.0  # how long the end of a run waits for a database that went away
+INGEST_BUDGET_S = 1.0  # ingest per poll, at most (then heartbeat, cancel, quotas)
 
 
 def unavailable(e: DBAPIError) -> bool:
@@ -65,9 +70,10 @@ def retry_db(what: str, fn, *args, deadline_s: float = DB_OUTAGE_S):
 class Stop:
     """Why the supervisor is stopping the run; None fields: not stopping."""
 
-    reason: str | None = None
+    reason: str | None = None  # "cancel", "interrupted" or "quota"
     term_at: float | None = None
     killed: bool = False
+    detail: str = ""  # which quota, by how much
 
 
 class Supervisor:
@@ -94,11 +100,13 @@ class Supervisor:
         try:
             if uid is not None:  # (a job from before migration 0005 has no identity to check)
                 RunDir(run_dir).claim(uid)
+            resume_step = self._prepare(job_id, run_dir, kind, config)
         except ForeignRunDir as e:
             with self.db.session() as s:
                 lifecycle.finish(s, job_id, self.worker_id, FAILED, error=f"not resumed: {e}")
             return FAILED
-        resume_step = self._prepare(job_id, run_dir, kind, config)
+        except OSError as e:  # the home refused a write: not this job's fault
+            return self._unwritable(job_id, run_dir, f"{type(e).__name__}: {e}")
         if resume_step is not None:
             with self.db.session() as s:
                 lifecycle.add_event(
@@ -148,7 +156,9 @@ class Supervisor:
             run_dir,
             Retention.from_settings(self.settings),
             self.settings.checkpoint_best_metric,
+            self.settings.job_max_metric_rows,
         )
+        quotas = RunQuotas.from_settings(self.settings, run_dir)
         clips = None
         if kind == "train" and self.settings.eval_clips:
             clips = EvalClips(
@@ -162,10 +172,15 @@ class Supervisor:
                     self.settings.eval_clip_max,
                 ),
                 stored=ingest.clip_names,
+                memory_limit_mb=self.settings.run_memory_limit_mb,
             )
         log_path = run_dir / "log.txt"
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        with log_path.open("ab") as log_file:
+        try:
+            log_file = log_path.open("ab")
+        except OSError as e:
+            return self._unwritable(job_id, run_dir, f"{type(e).__name__}: {e}")
+        with log_file:
             proc = subprocess.Popen(
                 [*mimic_command(), "job", "run", str(run_dir)],
                 stdin=subprocess.DEVNULL,
@@ -183,8 +198,10 @@ class Supervisor:
                 rc = proc.poll()
                 try:
                     pulse = self._pulse(job_id, run_dir, proc.pid)
-                    if pulse.owned:  # (a job taken from us gets none of this run's rows)
-                        ingest.poll()
+                    # (a job taken from us gets none of this run's rows; a run that ended or is
+                    # stopping gets the rest after its exit, so its exit is seen at once)
+                    if pulse.owned and rc is None and stop.reason is None:
+                        ingest.poll(budget_s=INGEST_BUDGET_S)
                 except DBAPIError as e:  # the run goes on; catch up once the database is back
                     if not unavailable(e):
                         raise
@@ -196,6 +213,12 @@ class Supervisor:
                     kill_group(proc.pid, signal.SIGKILL)
                     proc.wait()
                     return None
+                groups = {proc.pid} | ({clips.proc.pid} if clips and clips.proc else set())
+                if why := quotas.exceeded(ingest, groups):
+                    self._over_quota(job_id, why, stop)
+                    kill_group(proc.pid, signal.SIGKILL)
+                    rc = proc.wait()
+                    break
                 if rc is None:
                     self._obey(proc, pulse, stop)
                     if clips is not None and stop.reason is None:
@@ -213,8 +236,21 @@ class Supervisor:
             proc.wait()
             if clips is not None:
                 clips.kill()
-        retry_db(f"job {job_id}: final ingest", ingest.poll, True)
+        # the rest in bounded polls, heartbeating between them: a long backlog is no lost worker;
+        # of a stopped run's backlog of checkpoints only the newest that retention keeps
+        newest = self.settings.checkpoint_keep_last if stop.reason else None
+        while not retry_db(
+            f"job {job_id}: final ingest", ingest.poll, True, INGEST_BUDGET_S, newest
+        ):
+            if not retry_db(f"job {job_id}: heartbeat", self._pulse, job_id, run_dir, None).owned:
+                return None
+        if stop.reason != "quota" and (why := quotas.exceeded(ingest, set())):
+            self._over_quota(job_id, why, stop)  # (found in the last of what the run wrote)
         return retry_db(f"job {job_id}: conclusion", self._conclude, job_id, run_dir, rc, stop)
+
+    def _over_quota(self, job_id: int, why: str, stop: Stop) -> None:
+        log.warning("job %s: %s", job_id, why)
+        stop.reason, stop.detail, stop.killed = "quota", why, True
 
     def _refused(self, job_id: int, e: DBAPIError) -> str:
         """A database error that retrying cannot cure (it refused a value of the run): the
@@ -231,7 +267,7 @@ class Supervisor:
             )
         return FAILED
 
-    def _pulse(self, job_id: int, run_dir: Path, pid: int) -> lifecycle.Pulse:
+    def _pulse(self, job_id: int, run_dir: Path, pid: int | None) -> lifecycle.Pulse:
         with self.db.session() as s:
             return lifecycle.heartbeat(s, job_id, self.worker_id, read_progress(run_dir), pid)
 
@@ -253,7 +289,9 @@ class Supervisor:
             job = s.get(Job, job_id)
             step = job.checkpoint_step
         at = f" at checkpoint step {step}" if step else ""
-        if rc == EXIT_OK:
+        if stop.reason == "quota":
+            state, error, msg = FAILED, stop.detail, ""
+        elif rc == EXIT_OK:
             state, error, msg = SUCCEEDED, None, ""
         elif stop.reason == "cancel":
             how = "killed after the grace period" if stop.killed else f"stopped{at}"
@@ -269,6 +307,8 @@ class Supervisor:
                 )
             self._publish(job_id)
             return "queued"
+        elif rc == EXIT_UNWRITABLE:
+            return self._unwritable(job_id, run_dir, log_tail(run_dir / "log.txt", 1))
         elif rc == EXIT_BAD_CONFIG:
             tail = log_tail(run_dir / "log.txt", 5)
             state, error, msg = FAILED, f"configuration rejected: {tail}", ""
@@ -286,6 +326,33 @@ class Supervisor:
                 message=msg,
             )
         return state
+
+    def _unwritable(self, job_id: int, run_dir: Path, why: str) -> str | None:
+        """The home refused a write of the run (made read-only a while, full): wait, with a
+        heartbeat, until it takes a file again (home_retry_wait_s at most), then give the job
+        to its next attempt, or fail it with the reason when none is left."""
+        log.warning("job %s: the home could not be written (%s); retrying", job_id, why)
+        deadline = time.monotonic() + self.settings.home_retry_wait_s
+        while unwritable(run_dir if run_dir.is_dir() else run_dir.parent):
+            pulse = self._pulse(job_id, run_dir, None)
+            if not pulse.owned:
+                return None
+            if pulse.cancel or time.monotonic() > deadline:
+                break
+            time.sleep(self.settings.poll_interval_s)
+        reason = f"the home could not be written: {why}"
+        with self.db.session() as s:
+            job = s.get(Job, job_id)
+            if job.cancel_requested:
+                lifecycle.finish(s, job_id, self.worker_id, CANCELLED, message=reason)
+                return CANCELLED
+            if job.attempts >= job.max_attempts:
+                error = f"{reason} (gave up after {job.attempts} attempts)"
+                lifecycle.finish(s, job_id, self.worker_id, FAILED, error=error)
+                return FAILED
+            lifecycle.requeue_running(s, job_id, self.worker_id, reason)
+        self._publish(job_id)
+        return "queued"
 
     def _publish(self, job_id: int) -> None:
         try:

@@ -8,11 +8,17 @@ gives a number; deviations are noted on their fields.
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from mimic.errors import field_error
 from mimic.learn.config import MAX_SAMPLES, MAX_SEED, Hidden, PolicyConfig, TRPOConfig
-from mimic.learn.memory import max_job_memory_bytes
+from mimic.learn.memory import (
+    BYTES_PER_PARAMETER,
+    MAX_JOB_MEMORY_VAR,
+    max_job_memory_bytes,
+    mlp_parameters,
+)
+from mimic.strict_config import StrictModel as _Strict
 
 # Upper bounds, as the training config's (mimic/learn/config.py): far above what a study on one
 # machine uses, low enough that no single field exhausts it.
@@ -20,11 +26,33 @@ MAX_COUNT = 10_000_000  # epochs, iterations, trajectories, steps
 MAX_THREADS = 256
 # bytes of one stored transition, at most: obs and next obs of the widest humanoid env (229),
 # its action (28) and a few per-step flags, float32
-TRANSITION_BYTES = 4 * (2 * 229 + 28 + 4)
+OBS, ACT = 229, 28
+TRANSITION_BYTES = 4 * (2 * OBS + ACT + 4)
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+def within_job_memory(needs: dict[tuple[str, ...], int]) -> None:
+    """Refuse, at the field that sets the most, a stage whose sizes alone need more than the
+    job memory limit: networks at BYTES_PER_PARAMETER per parameter (weights, gradients,
+    Adam), a batch at 4 bytes per number through every layer (as mimic/learn/memory.py)."""
+    total, limit = sum(needs.values()), max_job_memory_bytes()
+    if total > limit:
+        field, most = max(needs.items(), key=lambda kv: kv[1])
+        raise field_error(
+            field,
+            f"this stage needs at least {total / 2**20:,.0f} MiB ({most / 2**20:,.0f} MiB from "
+            f"{'.'.join(field)}), over the job memory limit of {limit / 2**20:,.0f} MiB "
+            f"({MAX_JOB_MEMORY_VAR})",
+            None,
+        )
+
+
+def _policy_needs(policy, batch: tuple[str, ...], rows: int) -> dict[tuple[str, ...], int]:
+    return {
+        ("policy", "hidden"): BYTES_PER_PARAMETER * mlp_parameters([OBS, *policy.hidden, ACT]),
+        ("policy", "value_hidden"): BYTES_PER_PARAMETER
+        * mlp_parameters([OBS, *policy.value_hidden, 1]),
+        batch: 4 * rows * (2 * OBS + ACT + sum(policy.hidden) + sum(policy.value_hidden)),
+    }
 
 
 # Which earlier job kind each input field must name (checked at submit by the API).
@@ -113,6 +141,17 @@ class DynamicsConfig(_Strict):
     seed: int = Field(0, ge=0, le=MAX_SEED)
     torch_threads: int = Field(1, ge=1, le=MAX_THREADS)
 
+    @model_validator(mode="after")
+    def _fits_in_memory(self):
+        n, params = self.ensemble_size, mlp_parameters([OBS + ACT, *self.hidden, OBS])
+        within_job_memory(
+            {
+                ("hidden",): n * BYTES_PER_PARAMETER * params,
+                ("batch_size",): 4 * n * self.batch_size * (2 * OBS + ACT + sum(self.hidden)),
+            }
+        )
+        return self
+
 
 class ExpertSetConfig(_Strict):
     """Observation-only expert set from the clip (docs/offline/README.md §2)."""
@@ -176,6 +215,19 @@ class MiloConfig(_Strict):
     seed: int = Field(0, ge=0, le=MAX_SEED)
     torch_threads: int = Field(1, ge=1, le=MAX_THREADS)
 
+    @model_validator(mode="after")
+    def _fits_in_memory(self):
+        d = self.discriminator
+        if d.kind == "rff":  # the random projection and both sets' features
+            disc = {("discriminator", "features"): 4 * d.features * (2 * OBS + 2 * d.batch_size)}
+        else:
+            params = mlp_parameters([2 * OBS, *d.hidden, 1])
+            disc = {("discriminator", "hidden"): BYTES_PER_PARAMETER * params}
+        within_job_memory(
+            {**_policy_needs(self.policy, ("samples_per_iter",), self.samples_per_iter), **disc}
+        )
+        return self
+
 
 class BCStageConfig(_Strict):
     """Behaviour cloning on a behaviour dataset (docs/offline/README.md §1)."""
@@ -193,3 +245,8 @@ class BCStageConfig(_Strict):
     eval_episodes: int = Field(4, ge=1, le=10_000)
     seed: int = Field(0, ge=0, le=MAX_SEED)
     torch_threads: int = Field(1, ge=1, le=MAX_THREADS)
+
+    @model_validator(mode="after")
+    def _fits_in_memory(self):
+        within_job_memory(_policy_needs(self.policy, ("batch_size",), self.batch_size))
+        return self

@@ -22,8 +22,8 @@ def test_every_protected_route_rejects_missing_and_bad_tokens(sqlite_service):
     for path, ops in schema["paths"].items():
         for method in ops:
             url = concrete(path)
-            if path in ("/api/health", "/api/ready"):
-                continue
+            if path in ("/api/health", "/api/ready", "/api/auth/exchange"):
+                continue  # (the exchange's code is its credential: tested below)
             r = svc.client.request(method.upper(), url)
             assert r.status_code == 401, (method, path, r.status_code)
             assert r.headers["www-authenticate"] == "Bearer"
@@ -39,7 +39,7 @@ def test_health_and_ready_need_no_token(sqlite_service):
     assert sqlite_service.client.get("/api/health").json() == {"status": "ok"}
     ready = sqlite_service.client.get("/api/ready")
     assert ready.status_code == 200
-    assert ready.json() == {"status": "ok", "database": "ok", "broker": "ok"}
+    assert ready.json() == {"status": "ok", "database": "ok", "broker": "ok", "home": "ok"}
 
 
 def test_tokens_are_stored_as_digests_only(sqlite_service):
@@ -80,3 +80,24 @@ def test_cors_allows_only_listed_origins(tmp_path):
     bad = client.options("/api/jobs", headers={"Origin": "http://other.local", **pre})
     assert "access-control-allow-origin" not in bad.headers
     db.dispose()
+
+
+def test_a_sign_in_code_is_exchanged_once_for_a_token(sqlite_service):
+    from datetime import timedelta
+
+    from backend.auth import create_signin_code
+
+    client, db = sqlite_service.client, sqlite_service.db
+    code = create_signin_code(db, "dashboard")
+    assert not code.startswith("mlt_")
+    assert client.get("/api/jobs", headers={"Authorization": f"Bearer {code}"}).status_code == 401
+    r = client.post("/api/auth/exchange", json={"code": code})
+    assert r.status_code == 200, r.text
+    token = r.json()["token"]
+    assert client.get("/api/jobs", headers={"Authorization": f"Bearer {token}"}).status_code == 200
+    again = client.post("/api/auth/exchange", json={"code": code})
+    assert again.status_code == 401 and "already used or expired" in again.json()["detail"]
+    expired = create_signin_code(db, "dashboard", ttl=timedelta(seconds=-1))
+    assert client.post("/api/auth/exchange", json={"code": expired}).status_code == 401
+    assert client.post("/api/auth/exchange", json={"code": "mlc_guess"}).status_code == 401
+    assert client.post("/api/auth/exchange", json={}).status_code == 422

@@ -1,11 +1,14 @@
 """Hostile input (issue 11): every one is a 4xx naming the problem and stores nothing."""
 
 import json
+import time
+from concurrent.futures import ThreadPoolExecutor
 
 import pytest
-from sqlalchemy import func, select
+from sqlalchemy import event, func, select
 
 from backend.models import Experiment, Job, MotionUpload
+from backend.routes.health import READY_TTL_S
 from mimic.motion import motion_path
 
 
@@ -122,3 +125,33 @@ def test_dashboard_and_api_carry_security_headers(sqlite_service):
         assert r.headers["referrer-policy"] == "no-referrer"
         csp = r.headers["content-security-policy"]
         assert "default-src 'self'" in csp and "frame-ancestors 'none'" in csp
+
+
+def test_no_page_loads_a_third_party_script_and_every_page_has_a_policy(sqlite_service):
+    client = sqlite_service.client
+    assert sqlite_service.get("/api/docs").status_code == 404  # Swagger UI came from a CDN
+    spec = client.get("/api/openapi.json")
+    assert spec.status_code == 200 and "/api/jobs" in spec.json()["paths"]
+    for path in ("/", "/api/openapi.json", "/api/health"):
+        policy = client.get(path).headers["content-security-policy"]
+        assert "default-src 'self'" in policy and "frame-ancestors 'none'" in policy
+
+
+def test_a_crowd_of_readiness_probes_costs_one_check_a_second(sqlite_service):
+    checks = []
+
+    def count(conn, cursor, statement, *_) -> None:
+        if statement == "SELECT 1":
+            checks.append(1)
+
+    event.listen(sqlite_service.db.engine, "before_cursor_execute", count)
+    started = time.monotonic()
+    try:
+        with ThreadPoolExecutor(32) as pool:
+            answers = list(pool.map(lambda _: sqlite_service.client.get("/api/ready"), range(64)))
+    finally:
+        event.remove(sqlite_service.db.engine, "before_cursor_execute", count)
+    took = time.monotonic() - started
+    assert [r.status_code for r in answers] == [200] * 64
+    assert all(r.json()["home"] == "ok" for r in answers)
+    assert 1 <= len(checks) <= 1 + took / READY_TTL_S  # not one per request

@@ -18,7 +18,7 @@ export function SignIn({ message, onSignIn }: { message: string | null; onSignIn
         <input id="token" type="password" autocomplete="off" placeholder="mlt_…" value={value} onInput={(e) => setValue((e.target as HTMLInputElement).value)} />
         <button class="primary" type="submit">Sign in</button>
         <p class="hint">
-          Create one with <code>mimiclab token create --name me</code>; <code>mimiclab serve</code> prints a sign-in link on its first start.
+          Create one with <code>mimiclab token create --name me</code>; <code>mimiclab serve</code> prints a one-time sign-in link on its first start.
         </p>
       </form>
     </div>
