@@ -10,7 +10,10 @@ Prints, from one run on one machine, env steps per second of
 5. the batched env (mimic/envs/vector.py, `--num-envs` characters in one process) with each
    of `--threads` MuJoCo threads, against its physics bound: mujoco.rollout of the same model
    from the very states and controls of that run (N slots × 8 substeps per env step, nothing
-   else), on the same number of threads;
+   else), on the same number of threads; once with uniform random actions (a fall every ~24
+   steps: resets dominate) and once with `--policy`'s mean actions (policies/walk.pt: a
+   trained policy's long episodes, what a training run steps), recorded closed loop first and
+   replayed, so that no forward is timed;
 and the ratios the targets are stated in, with the parallel speed-up two processes of plain
 Python work get at the same time (shared machines rarely offer both cores). The load average
 comes first: other work on the machine moves every figure.
@@ -83,16 +86,42 @@ def imitate_vector(steps: int, workers: int, seed: int) -> float:
     return n * workers / elapsed
 
 
-def imitate_batched(steps: int, num_envs: int, nthread: int, seed: int) -> tuple[float, list]:
-    """Env steps/s of the batched env (all slots' steps count), and per step the slots'
-    mjSTATE_FULLPHYSICS states and controls at the start of its physics, for the bound."""
-    envs = gym.make_vec(
-        IMITATE_ID, num_envs=num_envs, vectorization_mode="vector_entry_point", nthread=nthread
-    )
+def policy_actions(path: str, num_envs: int, n: int, seed: int) -> list[np.ndarray]:
+    """A trained policy's mean actions on the batched env from `seed`, closed loop: replayed
+    open loop from the same seed they give the same states (the env is deterministic), so the
+    timed run has a trained policy's episodes and falls without its forwards."""
+    import torch
+
+    from mimic.learn.acting import batched_means
+    from mimic.learn.policy import load_policy
+
+    cfg, policy, _ = load_policy(path)
+    kwargs = cfg.env.kwargs.gym_kwargs()
+    envs = gym.make_vec(IMITATE_ID, num_envs=num_envs, vectorization_mode="vector_entry_point",
+                        **kwargs)  # fmt: skip
+    obs, _ = envs.reset(seed=seed)
+    actions = []
+    with torch.inference_mode():
+        for _ in range(n):
+            actions.append(batched_means(policy, obs))
+            obs = envs.step(actions[-1])[0]
+    envs.close()
+    return actions, kwargs
+
+
+def imitate_batched(
+    steps: int, num_envs: int, nthread: int, seed: int, policy: str | None = None
+) -> tuple[float, list]:
+    """Env steps/s of the batched env (all slots' steps count) under random actions or a
+    policy's, and per step the slots' mjSTATE_FULLPHYSICS states and controls at the start of
+    its physics, for the bound."""
+    n = max(1, steps // num_envs)
+    actions, kwargs = policy_actions(policy, num_envs, n, seed) if policy else (None, {})
+    envs = gym.make_vec(IMITATE_ID, num_envs=num_envs, vectorization_mode="vector_entry_point",
+                        nthread=nthread, **kwargs)  # fmt: skip
     envs.reset(seed=seed)
     envs.action_space.seed(seed)
-    n = max(1, steps // num_envs)
-    actions = [envs.action_space.sample() for _ in range(n)]
+    actions = actions or [envs.action_space.sample() for _ in range(n)]
     t0 = time.perf_counter()
     for a in actions:
         envs.step(a)
@@ -199,6 +228,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--num-envs", type=int, default=16, help="slots of the batched env")
     parser.add_argument("--threads", default="1,2", help="MuJoCo threads of the batched env")
+    parser.add_argument(
+        "--policy", default="policies/walk.pt", help="the batched env's second run acts with it"
+    )
     args = parser.parse_args()
     print(
         f"cores: {os.cpu_count()}, load average: {', '.join(f'{x:.2f}' for x in os.getloadavg())}"
@@ -229,13 +261,17 @@ def main() -> None:
         f"batched env, {args.num_envs} slots        env steps/s   rollout bound   env/bound"
         "   / 1 process"
     )
-    for nthread in (int(x) for x in args.threads.split(",")):
-        rate, states, model = imitate_batched(args.steps, args.num_envs, nthread, args.seed)
-        bound = rollout_bound(model, states, nthread, env.substeps)
-        print(
-            f"  nthread {nthread:<2}                  {rate:11,.0f}   {bound:13,.0f}"
-            f"   {bound / rate:9.2f}   {rate / single:10.2f}x"
-        )
+    for policy in (None, args.policy):
+        print(f"  actions: {policy or 'uniform random'}")
+        for nthread in (int(x) for x in args.threads.split(",")):
+            rate, states, model = imitate_batched(
+                args.steps, args.num_envs, nthread, args.seed, policy
+            )
+            bound = rollout_bound(model, states, nthread, env.substeps)
+            print(
+                f"  nthread {nthread:<2}                  {rate:11,.0f}   {bound:13,.0f}"
+                f"   {rate / bound:9.2f}   {rate / single:10.2f}x"
+            )
     print(f"load average now: {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 

@@ -5,12 +5,16 @@ The old path is the whole `mimic` package of commit BASE (8 slots in the learner
 one env per slot), extracted from git and run as it was; the new one is this tree. Each
 trains its own configs/deepmimic_walk.yaml (the same algorithm, batch and seed; the new one
 also says how many MuJoCo threads), in a child process, for `--iterations` iterations,
-alternating `--repeats` times. A child times every part of an iteration, the first iteration
-(startup, compilation) excluded, and reports per sample: env (the env's step and reset
-calls), forward (the policy's batched forwards), bookkeeping (the rest of the rollout: noise,
-shared arrays, episode ends), update (the learner's update), other (normaliser, metrics), and
-idle (core time no thread of the process used: CPUs x wall minus CPU time, per sample).
-Prints the load average first, each run, the medians, and last one JSON line.
+alternating `--repeats` times. Per sample, the first iteration (startup, compilation) excluded,
+each run reports: env (the env's step and reset calls), forward (the policy's batched
+forwards), bookkeeping (the rest of the rollout: noise, shared arrays, episode ends), update
+(the learner's update), other (normaliser, metrics), and idle (the cores' time that no process
+of the run used). This tree times its parts itself, inside its rollout processes too (the
+time/* metrics, mimic/learn/train.py): env, forward and bookkeeping are then core time summed
+over the processes, which run at once. The old path is timed from outside and in its one
+process. Beside them the update's floor: its matrix products at torch's own rate for the same
+shapes, measured in the same child (update_floor). Prints the load average first, each run,
+the medians, and last one JSON line.
 
     .venv/bin/python bench/learn_throughput.py [--iterations 8] [--repeats 2] [--samples N]
         [--new-set rollout.num_envs=16 ...]
@@ -34,6 +38,9 @@ BASE = "1f307c3"  # the batched policy forward over one env per slot (issue 17's
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = "configs/deepmimic_walk.yaml"
 PARTS = ("env", "forward", "bookkeeping", "update", "other", "idle")
+# metrics.jsonl's time/* of the parts (mimic/learn/train.py timing_metrics)
+TIMED = {"env": "env", "forward": "forward", "bookkeeping": "sampler", "update": "update",
+         "other": "other", "idle": "idle"}  # fmt: skip
 
 
 def extract_base(dest: Path) -> Path:
@@ -97,22 +104,59 @@ def child(config: Path, iterations: int) -> None:
             for k in spent:
                 spent[k] = 0.0
             samples, wall0, cpu0 = trainer.samples, time.perf_counter(), time.process_time()
-            for _ in range(iterations - 1):
-                trainer.step()
+            rows = [trainer.step() for _ in range(iterations - 1)]
             wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
             samples = trainer.samples - samples
+            floor = update_floor(trainer)
         finally:
             trainer.close()
     us = 1e6 / samples
-    parts = {
-        "env": spent["env"] * us,
-        "forward": spent["forward"] * us,
-        "bookkeeping": (spent["collect"] - spent["env"] - spent["forward"]) * us,
-        "update": spent["update"] * us,
-        "other": (wall - spent["collect"] - spent["update"]) * us,
-        "idle": (len(os.sched_getaffinity(0)) * wall - cpu) * us,
-    }
-    print(json.dumps({"samples_per_s": samples / wall, "cpu_us_per_sample": cpu * us, **parts}))
+    if "time/env_us" in rows[0]:  # the tree times its own parts, in its worker processes too
+
+        def per_sample(key: str) -> float:
+            return sum(r[key] * r["iteration_samples"] for r in rows) / samples
+
+        parts = {p: per_sample(f"time/{k}_us") for p, k in TIMED.items()}
+        cpu_us = len(os.sched_getaffinity(0)) * wall * us - parts["idle"]
+    else:
+        parts = {
+            "env": spent["env"] * us,
+            "forward": spent["forward"] * us,
+            "bookkeeping": (spent["collect"] - spent["env"] - spent["forward"]) * us,
+            "update": spent["update"] * us,
+            "other": (wall - spent["collect"] - spent["update"]) * us,
+            "idle": (len(os.sched_getaffinity(0)) * wall - cpu) * us,
+        }
+        cpu_us = cpu * us
+    print(json.dumps({"samples_per_s": samples / wall, "cpu_us_per_sample": cpu_us,
+                      "update_floor": floor, **parts}))  # fmt: skip
+
+
+def update_floor(trainer) -> float:
+    """The update's floor in µs per sample: the matrix products of one PPO update (forward and
+    backward of actor and critic over every sample, and the critic's values of obs and next
+    obs for the returns) at torch's own rate for those shapes on this CPU, measured now with
+    the update's threads."""
+    import torch
+
+    def shapes(net):
+        return [(m.in_features, m.out_features) for m in net.modules()
+                if isinstance(m, torch.nn.Linear)]  # fmt: skip
+
+    actor, critic = shapes(trainer.policy), shapes(trainer.value)
+    flops = 6 * sum(i * o for i, o in actor) + (6 + 4) * sum(i * o for i, o in critic)
+    rows = trainer.cfg.algo.minibatch_size
+    torch.set_num_threads(trainer.cfg.torch_threads)
+    mats = [(torch.randn(rows, i), torch.randn(i, o)) for i, o in actor + critic]
+    for x, w in mats:  # warm
+        x @ w
+    reps, t0 = 50, time.perf_counter()
+    for _ in range(reps):
+        for x, w in mats:
+            x @ w
+    rate = reps * sum(2 * rows * w.shape[0] * w.shape[1] for _, w in mats)
+    rate /= time.perf_counter() - t0
+    return flops / rate * 1e6
 
 
 def run_child(code: Path, cfg: Path, iterations: int) -> dict[str, float]:
@@ -165,7 +209,8 @@ def main() -> None:
                 runs[name].append(fig)
                 parts = ", ".join(f"{p} {fig[p]:.0f}" for p in PARTS)
                 print(f"  {name} run {k}: {fig['samples_per_s']:7.0f} samples/s; per sample (us): "
-                      f"{parts}; CPU {fig['cpu_us_per_sample']:.0f}")  # fmt: skip
+                      f"{parts}; CPU {fig['cpu_us_per_sample']:.0f}; update floor "
+                      f"{fig['update_floor']:.0f}")  # fmt: skip
     load_after = os.getloadavg()
 
     def median(name: str, key: str) -> float:
@@ -173,7 +218,8 @@ def main() -> None:
 
     old, new = median("old", "samples_per_s"), median("new", "samples_per_s")
     breakdown = {
-        name: {p: round(median(name, p), 1) for p in (*PARTS, "cpu_us_per_sample")} for name in runs
+        name: {p: round(median(name, p), 1) for p in (*PARTS, "cpu_us_per_sample", "update_floor")}
+        for name in runs
     }
     print(f"old (commit {BASE}): {old:7.0f} samples/s; new: {new:7.0f} samples/s "
           f"({new / old:.2f}x); load average after {load_after[0]:.2f}")  # fmt: skip

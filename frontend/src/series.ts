@@ -139,6 +139,7 @@ const RETURNS = new Set(["episode_return", "reward_mean", "learned_episode_retur
 /** The chart group a metric name belongs to (the README lists the names training logs). */
 export function groupOf(name: string): string {
   if (name.startsWith("reward/")) return "reward";
+  if (name.startsWith("time/")) return "throughput"; // where an iteration's time went
   if (name.startsWith("episode_") && name !== "episode_return") return "imitation";
   if (RETURNS.has(name)) return "returns";
   if (name.startsWith("disc_")) return "disc";

@@ -83,6 +83,7 @@ describe("groups and compare", () => {
     expect(groupOf("episode_pose_error")).toBe("imitation");
     expect(groupOf("episode_return")).toBe("returns");
     expect(groupOf("reward/pose")).toBe("reward");
+    expect(groupOf("time/update_us")).toBe("throughput");
     expect(groupOf("kl")).toBe("optim");
     expect(groupOf("disc_accuracy")).toBe("disc");
     expect(groupOf("samples_per_s")).toBe("throughput");

@@ -34,7 +34,7 @@ from mimic.envs.model import build_env_model
 from mimic.envs.observation import observation_bounds
 from mimic.envs.reference import ReferenceTrack
 from mimic.envs.rendering import HumanViewer
-from mimic.envs.reset_options import ResetOptions, perturb, start_time
+from mimic.envs.reset_options import ResetOptions, perturb, start_bin, start_time
 from mimic.envs.simulated import SimulatedCharacter
 from mimic.envs.state_map import StateMap
 from mimic.eval import buffer_size
@@ -206,7 +206,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         """Advance the goal; returns reward terms of the task."""
         return {}
 
-    def _reward(self, fallen: bool, amp_obs: np.ndarray, task: dict) -> tuple[float, dict]:
+    def _reward(self, fallen: bool, task: dict) -> tuple[float, dict]:
         raise NotImplementedError
 
     # -- episode -----------------------------------------------------------------------------
@@ -246,6 +246,17 @@ class HumanoidEnv(gym.Env, EzPickle):
         self._reset_task()
         amp_obs = self._amp_obs()
         return self._observation(), self._base_info(True, False, amp_obs)
+
+    def set_start_weights(self, weights: Iterable[float] | None) -> None:
+        """Draw later resets' start times by these weights of equal bins of the clip (None:
+        uniformly); while set, an episode's last info holds the bins it started and ended in
+        (`start_bin`, `end_bin`) and whether it `failed` (fell, or strayed past
+        pose_termination)."""
+        self._default_reset = self._default_reset.merged({"start_weights": weights})
+
+    @property
+    def start_bins(self) -> int:
+        return self._default_reset.start_bins
 
     def step(self, action):
         if self._ref is None:
@@ -293,7 +304,7 @@ class HumanoidEnv(gym.Env, EzPickle):
 
         task = self._task_step(com_before, fallen)
         amp_obs = self._amp_obs()
-        reward, terms = self._reward(fallen, amp_obs, task)
+        reward, terms = self._reward(fallen, task)
         clip_end = (
             self.end_at_clip_end
             and not self.motion.is_cyclic
@@ -312,6 +323,11 @@ class HumanoidEnv(gym.Env, EzPickle):
                 0, self._dtw_size - n
             )
             info["pose_error"] = self._aligned_cost / n
+        if (terminated or truncated) and self.start_bins:  # for the learner's start weights
+            bins, duration = self.start_bins, self.motion.duration
+            info["start_bin"] = start_bin(self._ref.t0, duration, bins)
+            info["end_bin"] = start_bin(self._ref.time(self._k), duration, bins)
+            info["failed"] = bool(fallen or strayed)
         if self.render_mode == "human":
             self.render()
         return self._observation(), float(reward), terminated, truncated, info

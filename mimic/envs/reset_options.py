@@ -5,7 +5,9 @@ simulated character a copy of the reference pose and velocity. The noise modes a
 MimicLab's predecessor added (docs/deepmimic-reference.md §5): random rotations U(−θ, θ) on
 every joint but hips and ankles (knees only when asked), additive U(−ε, ε) noise on the whole
 pose and velocity vector, the velocity scaled between zero and the reference (α), and a random
-heading of the reference origin.
+heading of the reference origin. Failure-weighted starts (BeyondMimic's adaptive sampling,
+weights from mimic/learn/start_weights.py): `start_weights` splits the clip into equal bins
+and draws the start's bin by those weights, then the time uniformly within the bin.
 """
 
 from collections.abc import Mapping
@@ -29,6 +31,8 @@ class ResetOptions:
     state_noise: float = 0.0  # ε
     velocity_scale: float = 1.0  # α: initial velocity = α·reference velocity
     random_heading: bool = False
+    # per equal bin of the clip, for a random start (no time or frame_index); None: U[0, T]
+    start_weights: tuple[float, ...] | None = None
 
     def merged(self, options: Mapping | None) -> "ResetOptions":
         """These options overridden by `options`, validated; unknown keys are errors."""
@@ -41,6 +45,9 @@ class ResetOptions:
                 f"unknown reset option(s) {', '.join(map(repr, unknown))}; "
                 f"known: {', '.join(sorted(known))}"
             )
+        options = dict(options)
+        if options.get("start_weights") is not None:
+            options["start_weights"] = _weights(options["start_weights"])
         out = replace(self, **options)
         out.validate()
         return out
@@ -62,6 +69,11 @@ class ResetOptions:
             if not isinstance(getattr(self, name), bool | np.bool_):
                 raise ValueError(f"reset option {name!r} must be True or False")
 
+    @property
+    def start_bins(self) -> int:
+        """Bins of the weighted start (0: none)."""
+        return 0 if self.start_weights is None else len(self.start_weights)
+
     @classmethod
     def from_mapping(cls, options: Mapping | None) -> "ResetOptions":
         return cls().merged(options)
@@ -77,7 +89,35 @@ def start_time(opts: ResetOptions, frame_times: np.ndarray, rng: np.random.Gener
         return float(frame_times[opts.frame_index])
     if opts.time is not None:
         return float(opts.time)
+    if opts.start_weights is not None:
+        w = np.asarray(opts.start_weights)
+        b = int(rng.choice(len(w), p=w / w.sum()))
+        width = frame_times[-1] / len(w)
+        return float(rng.uniform(b * width, (b + 1) * width))
     return float(rng.uniform(0.0, frame_times[-1]))
+
+
+def _weights(value) -> tuple[float, ...]:
+    """start_weights as a tuple of floats: at least one, each finite and >= 0, not all 0."""
+    try:
+        w = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        w = None
+    if w is None or w.ndim != 1 or w.size == 0 or not np.isfinite(w).all() or (w < 0).any():
+        raise ValueError(
+            f"reset option 'start_weights' must be a list of numbers >= 0 (one per bin of the "
+            f"clip), got {value!r}"
+        )
+    if w.sum() <= 0:
+        raise ValueError("reset option 'start_weights' must not be all zero")
+    return tuple(w.tolist())
+
+
+def start_bin(t0: float, duration: float, bins: int) -> int:
+    """The bin of [0, duration) in `bins` equal pieces that start time t0 falls in (a time past
+    a cyclic clip's end: its place in the cycle)."""
+    local = t0 - np.floor(t0 / duration) * duration if t0 > duration else max(t0, 0.0)
+    return min(bins - 1, int(local / duration * bins))
 
 
 def heading_rotation(pose: np.ndarray, vel: np.ndarray, angle: float) -> tuple:

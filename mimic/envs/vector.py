@@ -37,6 +37,7 @@ from mimic.envs import termination
 from mimic.envs import vector_kernel as vk
 from mimic.envs.amp_features import POSE_BLOCK, TRANSITION_SIZE, VEL_BLOCK
 from mimic.envs.base import HumanoidEnv
+from mimic.envs.reset_options import start_bin
 from mimic.eval.pose_error import MISSING_STEP_COST
 
 BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
@@ -101,6 +102,7 @@ class HumanoidVectorEnv(VectorEnv):
             self._dtw_samples = np.zeros((n, 2, h + 1, j, 3))
             self._aligned = np.zeros(n)
         self._all = np.arange(n)
+        self._failed = np.zeros(n, bool)  # the last step fell or strayed (for start_bin/failed)
         self._last_obs = np.zeros(self.observation_space.shape, dtype=np.float32)
         self._started = False
 
@@ -176,6 +178,10 @@ class HumanoidVectorEnv(VectorEnv):
             self._dtw_samples[i, :, : m - 1] = state["dtw_samples"]
             self._aligned[i] = state["aligned_cost"]
         self._load_task(i, state)
+
+    def set_start_weights(self, weights) -> None:
+        """Every slot's later resets draw their start by these bin weights (HumanoidEnv's)."""
+        self.engine.set_start_weights(weights)
 
     def get_state(self, i: int) -> dict[str, Any]:
         """Slot i's running episode in HumanoidEnv.get_state()'s format (a single env can
@@ -272,6 +278,7 @@ class HumanoidVectorEnv(VectorEnv):
             if e.pose_termination is not None:
                 strayed = cost > e.pose_termination
         terminated = fallen | ~valid | clip_end | strayed
+        self._failed[ids] = fallen | strayed
         truncated = (k >= e.horizon_steps) & ~terminated
 
         info = {
@@ -387,6 +394,14 @@ class HumanoidVectorEnv(VectorEnv):
             final["dtw_cost"] = np.where(ended, d + missing, 0.0)
             final["pose_error"] = np.where(ended, self._aligned / n, 0.0)
             final["_dtw_cost"], final["_pose_error"] = ended.copy(), ended.copy()
+        if bins := self.engine.start_bins:  # the single env's start_bin, end_bin and failed
+            duration, ends = self.motion.duration, self._t0 + self._k * self.dt
+            for key, times in (("start_bin", self._t0), ("end_bin", ends)):
+                of_slot = np.array([start_bin(float(t), duration, bins) for t in times], dtype=int)
+                final[key] = np.where(ended, of_slot, 0)
+                final[f"_{key}"] = ended.copy()
+            final["failed"] = ended & self._failed
+            final["_failed"] = ended.copy()
         final_obs = np.full(self.num_envs, None, dtype=object)
         for i in np.flatnonzero(ended):
             final_obs[i] = obs[i].copy()

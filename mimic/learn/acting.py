@@ -1,9 +1,11 @@
 """What every slot group does alike, one env per slot or a batched env's rows: acting with
 the policy (mean plus each slot's own exploration noise, forwards of FORWARD_ROWS rows so a
 row's result does not depend on which slots share it), the slots' seeds and the per-slot
-summary of an iteration (mimic/learn/env_slots.py's module doc)."""
+summary of an iteration (mimic/learn/env_slots.py's module doc), and the clock that says
+where a group's collect spent its time."""
 
 import math
+import time
 
 import numpy as np
 import torch
@@ -43,12 +45,38 @@ def new_summary(n: int) -> dict[str, list]:
     }
 
 
+class CollectClock:
+    """Where one group's collect spent its time: its wall-clock and its process's CPU time
+    (MuJoCo's threads included), of which the env's steps and resets and the policy's
+    forwards; the rest is the sampler's own bookkeeping."""
+
+    def __init__(self):
+        self.wall0, self.cpu0 = time.perf_counter(), time.process_time()
+        self.env_s = self.forward_s = 0.0
+
+    def env(self, fn, *args, **kwargs):
+        """fn(*args, **kwargs), timed as the env's."""
+        t0 = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            self.env_s += time.perf_counter() - t0
+
+    def times(self) -> dict[str, float]:
+        return {
+            "wall": time.perf_counter() - self.wall0,
+            "cpu": time.process_time() - self.cpu0,
+            "env": self.env_s,
+            "forward": self.forward_s,
+        }
+
+
 class Exploration:
     """An iteration's acting: the policy's mean plus, with probability `rate`, Gaussian noise,
-    each slot drawing from its own generator."""
+    each slot drawing from its own generator; its forwards are timed on `clock`."""
 
-    def __init__(self, policy: GaussianPolicy, rate: float):
-        self.policy, self.rate = policy, rate
+    def __init__(self, policy: GaussianPolicy, rate: float, clock: CollectClock):
+        self.policy, self.rate, self.clock = policy, rate, clock
         self.std = policy.log_std.exp().numpy().astype(np.float64)
         dim = len(self.std)
         self.log_norm = -np.log(self.std).sum() - 0.5 * dim * math.log(2 * math.pi)
@@ -57,7 +85,9 @@ class Exploration:
         """The actions (policy units) of the slots at `rows`, whose generators are `rngs`;
         writes their observations, actions, noise flags and log-probabilities at column t."""
         obs = a["obs_now"][rows]
+        t0 = time.perf_counter()
         means = batched_means(self.policy, obs)
+        self.clock.forward_s += time.perf_counter() - t0
         dim = len(self.std)
         noise = np.empty((len(rows), dim))
         stochastic = np.empty(len(rows), dtype=bool)

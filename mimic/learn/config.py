@@ -20,8 +20,6 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 from pydantic import (
-    BaseModel,
-    ConfigDict,
     Field,
     ValidationInfo,
     field_validator,
@@ -29,8 +27,9 @@ from pydantic import (
 )
 
 from mimic.errors import field_error
-from mimic.learn.env_config import AMP_ENV_IDS, STORED, EnvConfig
+from mimic.learn.env_config import AMP_ENV_IDS, STORED, EnvConfig, HumanoidOptions
 from mimic.learn.memory import MAX_JOB_MEMORY_VAR, max_job_memory_bytes, memory_estimate
+from mimic.strict_config import StrictModel as _Strict
 
 # Upper bounds on sizes: far above what a run on one machine uses (DeepMimic: 4096 samples per
 # iteration, 1024-512 layers, 16 workers), low enough that no single field exhausts a machine.
@@ -40,10 +39,6 @@ MAX_SEED = 2**32 - 1
 Hidden = Annotated[
     list[Annotated[int, Field(ge=1, le=MAX_WIDTH)]], Field(min_length=1, max_length=MAX_LAYERS)
 ]
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
 
 
 # validation context of a config read back from a checkpoint or policy file (STORED_CONFIG)
@@ -104,6 +99,24 @@ class ExplorationConfig(_Strict):
         return self.rate_begin + (self.rate_end - self.rate_begin) * frac
 
 
+class StartWeightingConfig(_Strict):
+    """Failure-weighted reference state initialisation (BeyondMimic's adaptive sampling): the
+    clip is cut into equal bins of about `bin_s`; each iteration's episodes update, per bin, a
+    moving average h_b of its hazard (falls in the bin, or strays past pose_termination, per
+    step spent in it), and the next iteration's random starts pick bin b with probability
+    uniform/B + (1 − uniform)·h_b/Σh (uniform while no bin has failed), then a time in it."""
+
+    bin_s: float = Field(1.0, gt=0, le=3600, description="bin length (s), rounded to whole bins")
+    uniform: float = Field(0.1, ge=0, le=1, description="share of starts drawn uniformly")
+    decay: float = Field(
+        0.9,
+        ge=0,
+        lt=1,
+        description="h_b ← decay·h_b + (1 − decay)·the bin's falls per step this iteration "
+        "(BeyondMimic averages per env step with α 0.001 over 4096 envs)",
+    )
+
+
 class RolloutConfig(_Strict):
     samples_per_iter: int = Field(
         4096, ge=1, le=MAX_SAMPLES, description="samples per iteration, all envs"
@@ -138,6 +151,11 @@ class RolloutConfig(_Strict):
         description="with finish_episodes, at most this many extra steps per env",
     )
     exploration: ExplorationConfig = Field(default_factory=ExplorationConfig)
+    start_weighting: StartWeightingConfig | None = Field(
+        None,
+        description="humanoid envs: draw random starts by the failure rates of the clip's bins "
+        "(mimic/learn/start_weights.py); None: uniformly (DeepMimic's RSI)",
+    )
 
     @model_validator(mode="after")
     def _envs_per_worker(self):
@@ -350,6 +368,27 @@ class TrainConfig(_Strict):
                 f"AMP draws its expert transitions from an AMP env's clip; use one of "
                 f"{', '.join(AMP_ENV_IDS)}, not {self.env.id!r}",
                 self.env.id,
+            )
+        return self
+
+    @model_validator(mode="after")
+    def _start_weighting_needs_random_starts(self):
+        if self.rollout.start_weighting is None:
+            return self
+        if not isinstance(self.env.kwargs, HumanoidOptions):
+            raise field_error(
+                ("rollout", "start_weighting"),
+                f"start weighting draws the start time of a humanoid env's clip; {self.env.id!r} "
+                "has none",
+                None,
+            )
+        reset = self.env.kwargs.reset_options
+        if reset.time is not None or reset.frame_index is not None:
+            raise field_error(
+                ("rollout", "start_weighting"),
+                "start weighting draws random start times; env.kwargs.reset_options fixes the "
+                "start (time or frame_index)",
+                None,
             )
         return self
 

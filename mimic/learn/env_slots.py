@@ -29,7 +29,13 @@ from typing import Any
 import numpy as np
 import torch
 
-from mimic.learn.acting import EPISODE_METRICS, Exploration, env_seed, new_summary
+from mimic.learn.acting import (
+    EPISODE_METRICS,
+    CollectClock,
+    Exploration,
+    env_seed,
+    new_summary,
+)
 from mimic.learn.env_config import EnvOptions
 from mimic.learn.env_factory import ActionScaling, make_env
 from mimic.learn.networks import GaussianPolicy
@@ -140,6 +146,7 @@ class SlotGroup:
         self.ep_return = [0.0] * (hi - lo)
         self.ep_length = [0] * (hi - lo)
         self.ep_first = [0] * (hi - lo)  # column of this iteration where the episode began
+        self.clock = CollectClock()  # the current collect's, see collect
         for j in range(hi - lo):
             self._reset(j, seed=env_seed([seed, lo + j]))
         try:
@@ -149,7 +156,7 @@ class SlotGroup:
             self.persistent = False
 
     def _reset(self, j: int, seed: int | None = None) -> None:
-        obs, _ = self.envs[j].reset(seed=seed)
+        obs, _ = self.clock.env(self.envs[j].reset, seed=seed)
         self.a["obs_now"][self.lo + j] = obs
         self.ep_return[j], self.ep_length[j] = 0.0, 0
 
@@ -167,13 +174,15 @@ class SlotGroup:
         episode's end (at most `extra_cap` more); a stop inside an episode is marked as an
         episode end (bootstrapped like a truncation). Returns the per-slot summary."""
         a, lo, n = self.a, self.lo, self.hi - self.lo
+        self.clock = CollectClock()
         if not self.persistent:
             for j in range(n):
                 self._reset(j, seed=env_seed([self.seed, lo + j, iteration]))
         summary = new_summary(n)
+        summary["starts"] = [[] for _ in range(n)]  # Episode ends of start_weights.py
         a["dropped"][lo : self.hi] = False
         self.ep_first = [0] * n
-        explore = Exploration(policy, rate)
+        explore = Exploration(policy, rate, self.clock)
         active, t = list(range(n)), 0
         while active:
             rows = np.asarray(active) + lo
@@ -188,13 +197,14 @@ class SlotGroup:
                 else:
                     still.append(j)
             active, t = still, t + 1
+        summary["timing"] = self.clock.times()
         return summary
 
     def _step(self, j: int, t: int, action: np.ndarray, summary: dict[str, list]) -> bool:
         """Step slot j's env with `action` (in the env's units); write what it gave at column
         t; True if its episode ended."""
         a, i, env = self.a, self.lo + j, self.envs[j]
-        next_obs, reward, terminated, truncated, info = env.step(action)
+        next_obs, reward, terminated, truncated, info = self.clock.env(env.step, action)
         ended = bool(terminated or truncated)
         a["next_obs"][i, t] = next_obs
         a["rewards"][i, t] = reward
@@ -218,12 +228,20 @@ class SlotGroup:
             for k in EPISODE_METRICS:
                 if k in info:
                     summary["metrics"][j].setdefault(k, []).append(float(info[k]))
+            if "start_bin" in info:  # the env draws its starts by the learner's weights
+                bins = (int(info["start_bin"]), int(info["end_bin"]))
+                summary["starts"][j].append((*bins, bool(info["failed"]), self.ep_length[j]))
         else:  # a diverged simulation: its steps are left out, as DeepMimic drops the path
             a["dropped"][i, self.ep_first[j] : t + 1] = True
             summary["invalid"][j] += 1
         self.ep_first[j] = t + 1
         self._reset(j)
         return True
+
+    def set_start_weights(self, weights: list[float]) -> None:
+        """The start-bin weights of the slots' later resets (mimic/learn/start_weights.py)."""
+        for env in self.envs:
+            env.unwrapped.set_start_weights(weights)
 
     def states(self) -> list[dict[str, Any]]:
         """Per slot what its next iteration depends on: the env's exact state, the current

@@ -21,7 +21,7 @@ with another `num_workers`, `batched_env` or `env_threads`.
 import math
 import multiprocessing as mp
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -60,6 +60,12 @@ class Batch:
     episode_lengths: list[int]
     episode_metrics: dict[str, float]
     invalid_episodes: int = 0  # flagged invalid by the env (info["valid"]): left out
+    # (start bin, end bin, failed, length) of the finished episodes, where the envs draw
+    # weighted starts (start_weights.py)
+    episode_starts: list[tuple[int, int, bool, int]] = field(default_factory=list)
+    # the groups' time in seconds, summed over them (CollectClock): env, forward, busy (their
+    # collects' wall-clock) and worker_cpu (the CPU of the worker processes' groups)
+    timing: dict[str, float] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.rewards)
@@ -140,7 +146,19 @@ class Sampler:
         for group in self.groups:  # the worker processes run at the same time
             group.start_collect(policy, (iteration, rate, *self.collect_args))
         summaries = [group.finish_collect() for group in self.groups]
-        return self._batch([s for summary in summaries for s in _per_slot(summary)])
+        times = [summary.pop("timing") for summary in summaries]
+        batch = self._batch([s for summary in summaries for s in _per_slot(summary)])
+        batch.timing = {
+            "env": sum(t["env"] for t in times),
+            "forward": sum(t["forward"] for t in times),
+            "busy": sum(t["wall"] for t in times),
+            "worker_cpu": sum(
+                t["cpu"]
+                for t, group in zip(times, self.groups, strict=True)
+                if isinstance(group, ProcessGroup)
+            ),
+        }
+        return batch
 
     def _batch(self, slots: list[dict[str, Any]]) -> Batch:
         a = self.shared.arrays
@@ -174,7 +192,13 @@ class Sampler:
             episode_lengths=[n for s in slots for n in s["lengths"]],
             episode_metrics={k: float(np.mean(v)) for k, v in sorted(metrics.items()) if v},
             invalid_episodes=sum(s["invalid"] for s in slots),
+            episode_starts=[b for s in slots for b in s["starts"]],
         )
+
+    def set_start_weights(self, weights) -> None:
+        """Every slot's later random starts by these clip-bin weights (start_weights.py)."""
+        for group in self.groups:
+            group.call("set_start_weights", [float(w) for w in weights])
 
     def states(self) -> list[dict[str, Any]]:
         """Per slot what its next iteration depends on (env state, observation, running

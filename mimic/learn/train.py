@@ -12,6 +12,7 @@ normaliser are loaded before iteration 0, and the actor stays fixed for the firs
 """
 
 import copy
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -28,6 +29,7 @@ from mimic.learn.learners import build_learner
 from mimic.learn.networks import ValueFunction
 from mimic.learn.policy import read_policy, spec_for_run
 from mimic.learn.rollout import Sampler
+from mimic.learn.start_weights import StartWeights
 
 
 def resolve_device(name: str) -> torch.device:
@@ -44,6 +46,39 @@ class TrainingStopped(Exception):
 
 def _mean(values: list[float]) -> float:
     return float(np.mean(values)) if values else float("nan")
+
+
+# what measures the machine rather than the run: a resumed run writes the same metrics as one
+# never stopped except these
+WALL_CLOCK_METRICS = frozenset(
+    {"wall_time", "samples_per_s", "rollout_samples_per_s", "iteration_s"}
+)
+
+
+def reproducible(row: dict[str, Any]) -> dict[str, Any]:
+    """A metrics row without its wall-clock figures (WALL_CLOCK_METRICS and time/*)."""
+    return {
+        k: v for k, v in row.items() if k not in WALL_CLOCK_METRICS and not k.startswith("time/")
+    }
+
+
+def timing_metrics(batch, collect_s: float, update_s: float, iteration_s: float, cpu_s: float):
+    """Where an iteration's time went, in µs per sample: the rollout groups' time in the env
+    (steps and resets), the policy's forwards and the sampler's own bookkeeping, summed over
+    the groups (core time: the groups run at once); the wall-clock of the collect, of the
+    update and of the rest of the loop; and idle, the cores' time that neither the learner
+    (CPU time `cpu_s`) nor a worker process used."""
+    us, t = 1e6 / len(batch), batch.timing
+    cores = len(os.sched_getaffinity(0))
+    return {
+        "time/env_us": t["env"] * us,
+        "time/forward_us": t["forward"] * us,
+        "time/sampler_us": (t["busy"] - t["env"] - t["forward"]) * us,
+        "time/collect_us": collect_s * us,
+        "time/update_us": update_s * us,
+        "time/other_us": (iteration_s - collect_s - update_s) * us,
+        "time/idle_us": max(cores * iteration_s - cpu_s - t["worker_cpu"], 0.0) * us,
+    }
 
 
 class Trainer:
@@ -79,6 +114,13 @@ class Trainer:
                 self.spec,
                 self.learner.info_keys,
             )
+        weighting = cfg.rollout.start_weighting  # failure-weighted starts (start_weights.py)
+        self.start_weights = None
+        if weighting is not None and self.sampler is not None:
+            kwargs = cfg.env.kwargs
+            self.start_weights = StartWeights.for_motion(
+                weighting, kwargs.motion, kwargs.control_hz
+            )
 
     # -- checkpoints ---------------------------------------------------------------------
     def save(self) -> Path:
@@ -93,6 +135,7 @@ class Trainer:
             "learner": self.learner.extra_state(),
             "rng": {"torch": torch.get_rng_state(), "generator": self.generator.get_state()},
             "envs": self.sampler.states() if self.sampler else [],
+            "start_weights": self.start_weights.state_dict() if self.start_weights else None,
             "lineage": self.lineage,
         }
         path = self.run_dir.checkpoint_path(self.iteration)
@@ -133,6 +176,11 @@ class Trainer:
         self.generator.set_state(state["rng"]["generator"])
         if self.sampler:
             self.sampler.restore(state["envs"])
+        if self.start_weights:
+            try:
+                self.start_weights.load_state_dict(state["start_weights"])
+            except (KeyError, TypeError, ValueError) as e:
+                raise CheckpointError(f"{path}: its start weights do not fit: {e}") from None
         self.iteration = int(state["iteration"])
         self.samples = int(state["samples"])
         self.lineage = state.get("lineage", [])
@@ -168,7 +216,7 @@ class Trainer:
     def step(self) -> dict[str, float]:
         """One iteration; returns its metrics row (without step/wall_time)."""
         cfg = self.cfg
-        t0 = time.monotonic()
+        t0, cpu0 = time.monotonic(), time.process_time()
         if self.sampler is None:  # offline learners (BC): no env steps
             metrics = self.learner.update(None, self.generator)
             self._sync_actor()
@@ -179,6 +227,8 @@ class Trainer:
         # one thread for the small per-step forwards: a second one would spin on the cores the
         # env workers step on; the update gets the configured threads
         torch.set_num_threads(1)
+        if self.start_weights:
+            self.sampler.set_start_weights(self.start_weights.probabilities())
         batch = self.sampler.collect(self.actor, self.iteration + 1, rate)
         torch.set_num_threads(cfg.torch_threads)
         collect_s = time.monotonic() - t0
@@ -186,6 +236,7 @@ class Trainer:
         frozen = warm is not None and self.iteration + 1 < warm.critic_iterations
         self._ppo().actor_frozen = frozen
         metrics = self.learner.update(batch, self.generator)
+        update_s = time.monotonic() - t0 - collect_s
         # after the update, as DeepMimic does: the update sees the normaliser the samples
         # were drawn with (a changed one would shift every old action's log-probability)
         self.policy.obs_norm.update(torch.as_tensor(batch.obs, device=self.device))
@@ -206,8 +257,12 @@ class Trainer:
         # end to end (sampling and update) and the rollout's rate alone
         row["samples_per_s"] = len(batch) / max(row["iteration_s"], 1e-9)
         row["rollout_samples_per_s"] = len(batch) / max(collect_s, 1e-9)
+        cpu_s = time.process_time() - cpu0
+        row.update(timing_metrics(batch, collect_s, update_s, row["iteration_s"], cpu_s))
         row.update({f"reward/{k}": v for k, v in batch.reward_terms.items()})
         row.update({f"episode_{k}": v for k, v in batch.episode_metrics.items()})
+        if self.start_weights:
+            row.update(self.start_weights.update(batch.episode_starts))
         row.update(metrics)
         if warm is not None:
             row["actor_frozen"] = float(frozen)

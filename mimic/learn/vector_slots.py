@@ -19,7 +19,13 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from mimic.learn.acting import EPISODE_METRICS, Exploration, env_seed, new_summary
+from mimic.learn.acting import (
+    EPISODE_METRICS,
+    CollectClock,
+    Exploration,
+    env_seed,
+    new_summary,
+)
 from mimic.learn.env_config import EnvOptions
 from mimic.learn.env_factory import ActionScaling
 from mimic.learn.networks import GaussianPolicy
@@ -82,9 +88,11 @@ class VectorSlotGroup:
         """One iteration, as SlotGroup.collect."""
         a, lo, n, env = self.a, self.lo, self.hi - self.lo, self.env
         summary = new_summary(n)
+        summary["starts"] = [[] for _ in range(n)]  # Episode ends of start_weights.py
         a["dropped"][lo : self.hi] = False
         ep_first = np.zeros(n, dtype=np.int64)
-        explore = Exploration(policy, rate)
+        clock = CollectClock()
+        explore = Exploration(policy, rate, clock)
         terms: list[str] | None = None  # the info's reward_* keys, from the first step
         active, t = np.arange(n), 0
         while active.size:
@@ -92,7 +100,9 @@ class VectorSlotGroup:
             actions = explore.act(a, rows, [self.rngs[j] for j in active], t)
             self.env_actions[active] = self.scaling.to_env(actions)
             mask = None if active.size == n else np.isin(np.arange(n), active)
-            obs, reward, terminated, truncated, info = env.step(self.env_actions, active=mask)
+            obs, reward, terminated, truncated, info = clock.env(
+                env.step, self.env_actions, active=mask
+            )
             ended = (terminated | truncated)[active]
             next_obs = obs[active]
             for r in np.flatnonzero(ended):
@@ -124,6 +134,7 @@ class VectorSlotGroup:
             if terms:
                 summary["term_sums"][j] = {k: float(term_sums[j, c]) for c, k in enumerate(terms)}
                 summary["term_counts"][j] = dict.fromkeys(terms, int(a["length"][lo + j]))
+        summary["timing"] = clock.times()
         return summary
 
     def _episode_end(self, j: int, t: int, final: dict, summary: dict, ep_first) -> None:
@@ -134,11 +145,18 @@ class VectorSlotGroup:
             for k in EPISODE_METRICS:
                 if k in final and final[f"_{k}"][j]:
                     summary["metrics"][j].setdefault(k, []).append(float(final[k][j]))
+            if "start_bin" in final and final["_start_bin"][j]:
+                bins = (int(final["start_bin"][j]), int(final["end_bin"][j]))
+                failed, length = bool(final["failed"][j]), int(self.ep_length[j])
+                summary["starts"][j].append((*bins, failed, length))
         else:  # a diverged simulation: its steps are left out, as DeepMimic drops the path
             self.a["dropped"][i, ep_first[j] : t + 1] = True
             summary["invalid"][j] += 1
         ep_first[j] = t + 1
         self.ep_return[j], self.ep_length[j] = 0.0, 0
+
+    def set_start_weights(self, weights: list[float]) -> None:
+        self.env.set_start_weights(weights)
 
     def states(self) -> list[dict[str, Any]]:
         """Per slot what its next iteration depends on, in SlotGroup.states()' format (a run

@@ -41,7 +41,9 @@ def test_option_models_have_the_envs_own_defaults():
     for name, field in HumanoidOptions.model_fields.items():
         if name != "reset_options":
             assert field.default == base[name].default, name
-    assert ResetOptionsModel().model_dump() == dataclasses.asdict(ResetOptions())
+    env_defaults = dataclasses.asdict(ResetOptions())
+    del env_defaults["start_weights"]  # the learner's (rollout.start_weighting), not the env's
+    assert ResetOptionsModel().model_dump() == env_defaults
     assert RewardWeights().model_dump() == IMITATION_WEIGHTS
     heading = HeadingAMPOptions()
     env = mimic.envs.HumanoidHeadingAMPEnv()

@@ -10,9 +10,7 @@ import pytest
 
 from mimic.jobs.rundir import RunDir
 from mimic.learn.config import TrainConfig
-from mimic.learn.train import TrainingStopped, train
-
-VOLATILE = {"wall_time", "samples_per_s", "rollout_samples_per_s", "iteration_s"}
+from mimic.learn.train import TrainingStopped, reproducible, train
 
 
 def _tiny(env_id: str, workers: int, algo: dict | None = None) -> dict:
@@ -29,7 +27,7 @@ def _tiny(env_id: str, workers: int, algo: dict | None = None) -> dict:
 
 
 def _rows(path) -> list[dict]:
-    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in RunDir(path).read_metrics()]
+    return [reproducible(r) for r in RunDir(path).read_metrics()]
 
 
 def _stop_after(n: int):

@@ -11,7 +11,7 @@ from mimic.learn.config import PolicyConfig, RolloutConfig, TrainConfig
 from mimic.learn.env_factory import make_env
 from mimic.learn.policy import PolicySpec, probe_env
 from mimic.learn.rollout import Sampler
-from mimic.learn.train import TrainingStopped, train
+from mimic.learn.train import TrainingStopped, reproducible, train
 
 ENV = "Hopper-v5"  # its MuJoCo state is saved: episodes carry over iterations
 SEED = 3
@@ -101,11 +101,8 @@ def _tiny(workers: int) -> dict:
 
 
 def test_a_run_resumed_on_other_worker_processes_continues_exactly(tmp_path):
-    volatile = {"wall_time", "samples_per_s", "rollout_samples_per_s", "iteration_s"}
-
     def rows(name):
-        metrics = RunDir(tmp_path / name).read_metrics()
-        return [{k: v for k, v in r.items() if k not in volatile} for r in metrics]
+        return [reproducible(r) for r in RunDir(tmp_path / name).read_metrics()]
 
     train(TrainConfig.model_validate(_tiny(2)), RunDir(tmp_path / "whole"))
     calls = []

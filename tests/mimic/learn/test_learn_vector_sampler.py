@@ -10,12 +10,11 @@ from mimic.jobs.rundir import RunDir
 from mimic.learn.config import PolicyConfig, RolloutConfig, TrainConfig
 from mimic.learn.policy import PolicySpec, probe_env
 from mimic.learn.rollout import Sampler, env_threads
-from mimic.learn.train import TrainingStopped, train
+from mimic.learn.train import TrainingStopped, reproducible, train
 from mimic.learn.vector_slots import VectorSlotGroup
 from tests.mimic.learn.test_learn_sampler import RATE, SEED, per_slot_reference
 
 KWARGS = {"horizon": 1.0}  # 30-step episodes: ends, falls and resets within an iteration
-VOLATILE = {"wall_time", "samples_per_s", "rollout_samples_per_s", "iteration_s"}
 FIELDS = ("obs", "actions", "stochastic", "log_probs", "rewards", "next_obs", "terminated")
 
 
@@ -134,7 +133,7 @@ def test_env_threads_are_the_cpus_shared_out_and_never_more():
 
 
 def _rows(path) -> list[dict]:
-    return [{k: v for k, v in r.items() if k not in VOLATILE} for r in RunDir(path).read_metrics()]
+    return [reproducible(r) for r in RunDir(path).read_metrics()]
 
 
 def test_a_run_resumes_exactly_across_the_batched_and_per_env_paths(tmp_path, config_doc):
