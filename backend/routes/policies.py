@@ -3,7 +3,9 @@
 Each is policies/NAME.pt (mimic/learn/policy.py writes it; torch) with a JSON sidecar
 policies/NAME.json beside it that says what the file holds without loading it: the API stays
 free of torch. A config names one as `policy:NAME` (backend/references.py), e.g. the `source` of
-an `evaluate` job.
+an `evaluate` job. The list gives each policy's headline figures, read off the sidecar's
+evaluation (episodes, falls, success rate, MPJPE, pose error, DTW cost), and the newest clip a
+`play` job made of it, if any (the dashboard's Policies page).
 """
 
 import json
@@ -11,13 +13,31 @@ from typing import Any
 
 from fastapi import APIRouter
 from pydantic import BaseModel, Field
+from sqlalchemy import select
 
+from backend.deps import DbSession
+from backend.models import SUCCEEDED, Clip, Job
 from backend.references import shipped_policies
+from backend.routes.artifacts import clip_out
+from backend.schemas import ClipOut
 
 router = APIRouter(tags=["policies"])
 
 POLICY_FORMAT = "mimiclab-policy"
 MAX_SIDECAR_BYTES = 1 << 20
+PLAY_JOBS_SEARCHED = 500  # the newest succeeded play jobs looked through for clips
+
+
+class PolicyFigures(BaseModel):
+    """The sidecar evaluation's means (null where it did not measure one)."""
+
+    episodes: int | None = None
+    falls: int | None = Field(None, description="episodes that ended early (fell)")
+    success_rate: float | None = Field(None, description="PHC / ProtoMotions success, 0..1")
+    mpjpe_mm: float | None = Field(None, description="global mean per-joint position error")
+    pose_error: float | None = Field(None, description="DeepMimic pose error (m)")
+    dtw_cost: float | None = None
+    episode_length: float | None = Field(None, description="steps per episode")
 
 
 class PolicyOut(BaseModel):
@@ -30,6 +50,31 @@ class PolicyOut(BaseModel):
         "wall-clock, evaluation); null when it is missing or unreadable"
     )
     problem: str | None = Field(None, description="why the metadata is missing")
+    figures: PolicyFigures = Field(default_factory=PolicyFigures)
+    clip: ClipOut | None = Field(None, description="the newest clip a play job made of it")
+
+
+def _mean(evaluation: dict, key: str) -> float | None:
+    value = evaluation.get(key)
+    mean = value.get("mean") if isinstance(value, dict) else None
+    return float(mean) if isinstance(mean, int | float) else None
+
+
+def figures_of(doc: dict[str, Any]) -> PolicyFigures:
+    ev = doc.get("evaluation")
+    if not isinstance(ev, dict):
+        return PolicyFigures()
+    episodes = ev.get("episodes") if isinstance(ev.get("episodes"), int) else None
+    ended = _mean(ev, "terminated")  # the share of episodes that ended before the horizon
+    return PolicyFigures(
+        episodes=episodes,
+        falls=round(ended * episodes) if ended is not None and episodes is not None else None,
+        success_rate=_mean(ev, "success"),
+        mpjpe_mm=_mean(ev, "mpjpe_mm"),
+        pose_error=_mean(ev, "pose_error"),
+        dtw_cost=_mean(ev, "dtw_cost"),
+        episode_length=_mean(ev, "length"),
+    )
 
 
 def read_sidecar(name: str, pt_size: int, sidecar) -> PolicyOut:
@@ -48,12 +93,45 @@ def read_sidecar(name: str, pt_size: int, sidecar) -> PolicyOut:
     except (OSError, ValueError) as e:  # JSONDecodeError is a ValueError
         problem = f"{sidecar.name}: {e}"
         return PolicyOut(**out, env_id=None, metadata=None, problem=problem)
-    return PolicyOut(**out, env_id=env["id"], metadata=doc)
+    return PolicyOut(**out, env_id=env["id"], metadata=doc, figures=figures_of(doc))
+
+
+def newest_clips(s, paths: dict[str, str]) -> dict[str, ClipOut]:
+    """Per policy name, the newest clip of the newest succeeded play job whose (resolved)
+    source is that policy's file."""
+    by_path = {path: name for name, path in paths.items()}
+    jobs = s.execute(
+        select(Job.id, Job.config)
+        .where(Job.kind == "play", Job.state == SUCCEEDED)
+        .order_by(Job.id.desc())
+        .limit(PLAY_JOBS_SEARCHED)
+    ).all()
+    owner = {}
+    for job_id, config in jobs:
+        name = by_path.get((config or {}).get("source"))
+        if name is not None:
+            owner[job_id] = name
+    if not owner:
+        return {}
+    rows = s.execute(
+        select(Clip, Clip.poster.is_not(None))
+        .where(Clip.job_id.in_(list(owner)))
+        .order_by(Clip.job_id.desc(), Clip.created_at.desc())
+    ).all()
+    out: dict[str, ClipOut] = {}
+    for clip, has_poster in rows:
+        out.setdefault(owner[clip.job_id], clip_out(clip, has_poster))
+    return out
 
 
 @router.get("/policies")
-def list_policies() -> list[PolicyOut]:
-    return [
+def list_policies(s: DbSession) -> list[PolicyOut]:
+    shipped = shipped_policies()
+    listed = [
         read_sidecar(name, path.stat().st_size, path.with_suffix(".json"))
-        for name, path in shipped_policies().items()
+        for name, path in shipped.items()
     ]
+    clips = newest_clips(s, {name: str(path.resolve()) for name, path in shipped.items()})
+    for p in listed:
+        p.clip = clips.get(p.name)
+    return listed

@@ -22,6 +22,10 @@ const EVAL_OF: Record<string, string> = {
   episode_return: "return",
 };
 
+// the tab a job page opens on: the one with something to show for its kind (a play or render
+// job makes a clip and logs no curves; an evaluation writes its record)
+const OPENS_ON: Record<string, (typeof TABS)[number]> = { play: "clips", render: "clips", evaluate: "report" };
+
 function pct(v: number | null): string {
   return v === null ? "–" : `${Math.round(100 * v)} %`;
 }
@@ -184,7 +188,8 @@ function clipIteration(c: Clip): number | null {
   return m ? Number(m[1]) : null;
 }
 
-export function Clips({ jobId }: { jobId: number }) {
+// state: the job's; the list is read again when it changes (a running job's clips land at its end)
+export function Clips({ jobId, state }: { jobId: number; state: string }) {
   const [clips, setClips] = useState<Clip[] | null>(null);
   const [index, setIndex] = useState(0);
   const [video, setVideo] = useState<string | null>(null);
@@ -196,7 +201,7 @@ export function Clips({ jobId }: { jobId: number }) {
       setIndex(sorted.length - 1);
       for (const c of sorted) if (c.poster_url) blobUrl(c.poster_url).then((u) => setPosters((p) => ({ ...p, [c.id]: u })));
     });
-  }, [jobId]);
+  }, [jobId, state]);
   const clip = clips?.[index];
   useEffect(() => {
     if (!clip) return;
@@ -205,7 +210,10 @@ export function Clips({ jobId }: { jobId: number }) {
     return () => url && URL.revokeObjectURL(url);
   }, [clip?.id]);
   if (!clips) return <p class="muted">Loading…</p>;
-  if (!clips.length) return <p class="muted empty">No clips yet. A training run gets one per evaluation checkpoint; a render job, one.</p>;
+  if (!clips.length) {
+    const waiting = state === "queued" || state === "running";
+    return <p class="muted empty">No clips yet. {waiting ? "They appear here when the job has made them." : "A training run gets one per evaluation checkpoint; a render or play job, one."}</p>;
+  }
   return (
     <div class="clips">
       <div class="player card">
@@ -273,7 +281,7 @@ export function JobPage({ id, query }: { id: number; query: URLSearchParams }) {
   const [missing, setMissing] = useState<string | null>(null);
   const [evals, setEvals] = useState<EvalRecord[]>([]);
   const [message, setMessage] = useState<string | null>(null);
-  const tab = (query.get("tab") ?? "curves") as (typeof TABS)[number];
+  const tab = (query.get("tab") ?? (job && OPENS_ON[job.kind]) ?? "curves") as (typeof TABS)[number];
   const { series, version, loaded } = useLiveSeries(id);
 
   useEffect(() => {
@@ -321,7 +329,7 @@ export function JobPage({ id, query }: { id: number; query: URLSearchParams }) {
         {TABS.map((t) => <a href={`#/jobs/${job.id}?tab=${t}`} class={tab === t ? "on" : ""}>{t}</a>)}
       </div>
       {tab === "curves" && <Curves series={series} evals={evals} loaded={loaded} />}
-      {tab === "clips" && <Clips jobId={job.id} />}
+      {tab === "clips" && <Clips jobId={job.id} state={job.state} />}
       {tab === "report" && <Report job={job} evals={evals} />}
       {tab === "events" && (
         <table class="table events">
