@@ -8,7 +8,7 @@ from sqlalchemy.exc import OperationalError
 from sqlalchemy.exc import TimeoutError as PoolTimeout
 from starlette.middleware.trustedhost import TrustedHostMiddleware
 
-from backend.auth import Authenticate, require_token
+from backend.auth import Authenticate, require_token, signin
 from backend.db import Database
 from backend.gate import BodyReader, InflightGate, SecurityHeaders
 from backend.limits import BodySizeLimit
@@ -22,6 +22,7 @@ from backend.routes import (
     metrics,
     motions,
     policies,
+    sweeps,
     workers,
 )
 from backend.settings import Settings
@@ -31,7 +32,7 @@ MULTIPART_OVERHEAD = 64 * 1024  # boundaries and part headers around an upload
 
 NOT_BUILT = """<!doctype html><title>MimicLab</title>
 <p>The dashboard is not built. Run <code>make run</code> (or <code>make frontend</code>).
-The API is at <a href="/api/docs">/api/docs</a>.</p>"""
+The API is described at <a href="/api/openapi.json">/api/openapi.json</a>.</p>"""
 
 
 def create_app(
@@ -43,10 +44,13 @@ def create_app(
         version="0.1.0",
         description="Imitation-learning jobs on simulated characters: submit, follow, fetch.",
         openapi_url="/api/openapi.json",
-        docs_url="/api/docs",
+        # no Swagger UI: it loads from a CDN, on the origin whose localStorage holds the token
+        docs_url=None,
         redoc_url=None,
     )
     app.state.settings = settings
+    # the home takes uploads and run directories, and readiness checks that it takes files
+    settings.home.mkdir(mode=0o700, parents=True, exist_ok=True)
     app.state.db = db or Database.from_settings(settings)
     app.state.queue = queue or JobQueue(settings)
     app.state.streams = StreamHub(
@@ -54,8 +58,10 @@ def create_app(
     )
 
     app.include_router(health.router, prefix="/api")
+    app.include_router(signin, prefix="/api")  # public: a sign-in link's code is its credential
     protected = APIRouter(prefix="/api", dependencies=[Depends(require_token)])
-    for module in (jobs, experiments, metrics, artifacts, motions, workers, policies, dashboard):
+    for module in (jobs, experiments, metrics, artifacts, motions, workers, policies, dashboard,
+                   sweeps):  # fmt: skip
         protected.include_router(module.router)
     app.include_router(protected)
 

@@ -79,6 +79,17 @@ def main(argv: list[str] | None = None) -> int:
     client_args(cancel)
     cancel.set_defaults(func=cmd_cancel)
 
+    sweep = sub.add_parser("sweep", help="sweeps: submit a sweep file, show a sweep")
+    sweep_cmds = sweep.add_subparsers(dest="action", required=True)
+    sweep_submit = sweep_cmds.add_parser("submit", help="submit a sweep file (docs/sweeps.md)")
+    sweep_submit.add_argument("file", type=Path)
+    client_args(sweep_submit)
+    sweep_submit.set_defaults(func=cmd_sweep_submit)
+    sweep_show = sweep_cmds.add_parser("show", help="a sweep's trials and its best one")
+    sweep_show.add_argument("sweep_id", type=int)
+    client_args(sweep_show)
+    sweep_show.set_defaults(func=cmd_sweep_show)
+
     args = parser.parse_args(argv)
     from backend.client import ApiError
 
@@ -175,9 +186,10 @@ def cmd_serve(args) -> int:
     import uvicorn
 
     from backend.app import create_app
-    from backend.auth import count_tokens, create_token
+    from backend.auth import SIGNIN_CODE_TTL, count_tokens, create_signin_code, create_token
     from backend.ownership import SERVE_PID, mark_owner
     from backend.serving import WorkerKeeper
+    from backend.sweeps import SweepDriver
 
     settings = Settings()
     if args.host:
@@ -189,8 +201,14 @@ def cmd_serve(args) -> int:
         token = create_token(db, "first")
         print("no API token yet; created one (save it, it is shown only once):")
         print(f"    {token}")
-        print(f"dashboard sign-in link: http://{settings.host}:{settings.port}/#token={token}")
+        # the link carries a one-time code, not the token: a browser's history keeps it
+        code = create_signin_code(db, "dashboard")
+        minutes = SIGNIN_CODE_TTL.seconds // 60
+        print(f"dashboard sign-in link (one use, {minutes} min): ", end="")
+        print(f"http://{settings.host}:{settings.port}/#code={code}")
     app = create_app(settings, db)
+    sweeps = SweepDriver(settings, db, app.state.queue)  # creates and prunes sweeps' trials
+    sweeps.start()
     keeper = None
     if not args.no_worker:
         # the worker and all it starts carry this serve's identity: orphans are found by it
@@ -206,6 +224,7 @@ def cmd_serve(args) -> int:
         # open live streams get 5 s to end, not forever: a shutdown must not hang on them
         uvicorn.run(app, host=settings.host, port=settings.port, timeout_graceful_shutdown=5)
     finally:
+        sweeps.stop()
         if keeper is not None:
             keeper.stop()
     return 0
@@ -306,6 +325,29 @@ def cmd_download(args) -> int:
     out = args.out or Path(f"job{args.job_id}")
     for path in _client(args).download(args.job_id, out):
         print(path)
+    return 0
+
+
+def cmd_sweep_submit(args) -> int:
+    doc = load_job_file(args.file)
+    if not isinstance(doc, dict) or "base" not in doc:
+        raise ValueError(f"{args.file}: expected a sweep file: a mapping with 'base', 'space'...")
+    sweep = _client(args).submit_sweep(doc)
+    queued = [t["job_id"] for t in sweep["trial_list"] if t["job_id"] is not None]
+    print(f"sweep {sweep['id']} submitted: {sweep['trials_total']} trials; jobs {queued} queued")
+    return 0
+
+
+def cmd_sweep_show(args) -> int:
+    sweep = _client(args).get(f"/api/sweeps/{args.sweep_id}")
+    print(f"sweep {sweep['id']} ({sweep['kind']}): {sweep['state']}, {sweep['trials']}")
+    for t in sweep["trial_list"]:
+        value = "-" if t["value"] is None else f"{t['value']:.6g}"
+        pruned = f" pruned at {t['pruned_step']}" if t["pruned_step"] is not None else ""
+        print(f"  #{t['number']:<4} job {t['job_id']}  {t['state']:<8} {value:>12}{pruned}  "
+              f"{json.dumps(t['params'])} seed {t['seed']}")  # fmt: skip
+    if sweep["best"]:
+        print(f"best: trial {sweep['best']['number']} (job {sweep['best']['job_id']})")
     return 0
 
 

@@ -42,6 +42,9 @@ class Client:
     def submit(self, doc: dict[str, Any]) -> dict[str, Any]:
         return self.post("/api/jobs", doc)
 
+    def submit_sweep(self, doc: dict[str, Any]) -> dict[str, Any]:
+        return self.post("/api/sweeps", doc)
+
     def events(self, job_id: int) -> Iterator[tuple[str, dict[str, Any]]]:
         """(event, data) from the job's live stream until it ends; reconnects with
         Last-Event-ID so no metric row is missed or repeated."""

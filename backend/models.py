@@ -243,3 +243,62 @@ class MotionUpload(Base):
     # the source skeleton at the viewer's instants ({joint_names, parents, frames}): the
     # largest part of a row, loaded only by a motion's detail
     source_frames: Mapped[dict[str, Any] | None] = deferred(mapped_column(JSON))
+
+
+class Sweep(Base):
+    """A search over a job kind's config space (mimic.sweeps); its trials are ordinary jobs,
+    created by the sweep driver (backend.sweeps) up to the spec's concurrency."""
+
+    __tablename__ = "sweeps"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    name: Mapped[str | None] = mapped_column(String(200))
+    kind: Mapped[str] = mapped_column(String(64))
+    spec: Mapped[dict[str, Any]]  # the sweep file as validated (mimic.sweeps.spec.SweepSpec)
+    base_config: Mapped[dict[str, Any]]  # the base job's config, references resolved
+    experiment_id: Mapped[int | None] = mapped_column(
+        ForeignKey("experiments.id", ondelete="SET NULL"), index=True
+    )
+    state: Mapped[str] = mapped_column(String(16), default="running", index=True)
+    trials_total: Mapped[int]  # what the budget (or the grid) allows
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    finished_at: Mapped[datetime | None]
+
+
+class SweepTrial(Base):
+    """Trial `number` of a sweep: its point, its seed, its job and what came of it. The row
+    and its job are made in one transaction, and (sweep_id, number) is unique: a trial is
+    created once, whoever races to create it."""
+
+    __tablename__ = "sweep_trials"
+    __table_args__ = (UniqueConstraint("sweep_id", "number", name="uq_sweep_trials_number"),)
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    sweep_id: Mapped[int] = mapped_column(ForeignKey("sweeps.id", ondelete="CASCADE"), index=True)
+    number: Mapped[int]
+    params: Mapped[dict[str, Any]]  # dotted config path -> value
+    seed: Mapped[int] = mapped_column(BigInteger)
+    job_id: Mapped[int | None] = mapped_column(
+        ForeignKey("jobs.id", ondelete="SET NULL"), index=True
+    )
+    state: Mapped[str] = mapped_column(String(16), default="running")  # running|complete|...
+    value: Mapped[float | None] = mapped_column(Float)  # the objective
+    intermediate: Mapped[dict[str, Any]] = mapped_column(default=dict)  # str(step) -> value
+    pruner_attrs: Mapped[dict[str, Any]] = mapped_column(default=dict)
+    pruned_step: Mapped[int | None] = mapped_column(BigInteger)
+    error: Mapped[str | None] = mapped_column(Text)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    finished_at: Mapped[datetime | None]
+
+
+class SigninCode(Base):
+    """A one-time code of a sign-in link (backend/auth.py): exchanged once, before it expires,
+    for a new token of the dashboard that presents it. Only its digest is stored."""
+
+    __tablename__ = "signin_codes"
+
+    id: Mapped[int] = mapped_column(primary_key=True)
+    code_hash: Mapped[str] = mapped_column(String(64), unique=True)  # sha256 hex
+    name: Mapped[str] = mapped_column(String(200))  # of the token it becomes
+    expires_at: Mapped[datetime]
+    used_at: Mapped[datetime | None]

@@ -6,6 +6,8 @@ from typing import Annotated, Any, Literal
 from fastapi import Path
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, computed_field
 
+from mimic.sweeps.spec import SweepSpec
+
 
 def _no_nul(value: str) -> str:
     if "\x00" in value:
@@ -246,3 +248,56 @@ class WorkerOut(BaseModel):
     queues: list[str] = Field(description="job queues it consumes: cpu, gpu")
     device: str | None = Field(description="what it runs jobs on, e.g. 'cuda: NVIDIA H100'")
     memory_bytes: int | None = Field(description="that device's memory (a CPU: the machine's)")
+
+
+class SweepSubmit(SweepSpec):
+    """A sweep file (mimic.sweeps.spec, docs/sweeps.md) and where its trials are filed."""
+
+    experiment_id: int | None = Field(None, ge=1, le=INT32_MAX)
+
+
+class SweepTrialOut(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+    number: int
+    params: dict[str, Any]
+    seed: int
+    job_id: int | None
+    job_state: str | None = Field(description="its job's state (null: no job was made)")
+    state: str = Field(description="running | complete | pruned | failed")
+    value: float | None = Field(description="the objective (complete trials)")
+    pruned_step: int | None
+    last_step: int | None = Field(description="the last step of its intermediate metric")
+    error: str | None
+
+
+class SweepOut(BaseModel):
+    id: int
+    name: str | None
+    kind: str
+    state: str = Field(description="running | finished | cancelled")
+    experiment_id: int | None
+    trials_total: int
+    trials: dict[str, int] = Field(description="trial count per state")
+    objective: dict[str, Any]
+    best: SweepTrialOut | None
+    created_at: datetime
+    finished_at: datetime | None
+
+
+class SweepDetail(SweepOut):
+    spec: dict[str, Any]
+    base_config: dict[str, Any]
+    trial_list: list[SweepTrialOut]
+    importances: dict[str, float] = Field(description="per space field, summing to 1")
+
+
+class GroupCurve(BaseModel):
+    label: str
+    params: dict[str, Any] = Field(default_factory=dict)
+    job_ids: list[int]
+    runs: int = Field(description="runs with points (those the curve is made of)")
+    x: list[float]
+    center: list[float] = Field(description="mean or IQM across the runs")
+    low: list[float] = Field(description="bootstrap 95 % confidence band")
+    high: list[float]

@@ -32,6 +32,7 @@ from backend.schemas import (
 )
 from backend.settings import Settings
 from mimic.jobs import job_kinds
+from mimic.jobs.runner import host_misfit
 
 router = APIRouter(tags=["jobs"])
 
@@ -80,6 +81,11 @@ def validated_config(
         model = kinds[kind].config_model.model_validate(config)
     except ValidationError as e:
         raise HTTPException(422, validation_detail(e, ("body", "config"))) from None
+    # embedded, the worker is this machine: its cores are known here (elsewhere the run
+    # refuses the config itself, exit status 2)
+    if settings.database_url is None and (misfit := host_misfit(model)):
+        loc = ["body", "config", *misfit[0]]
+        raise HTTPException(422, [{"loc": loc, "msg": misfit[1], "type": "value_error"}])
     return model.model_dump(mode="json")
 
 

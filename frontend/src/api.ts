@@ -236,6 +236,18 @@ export async function post<T>(path: string, body: unknown = {}): Promise<T> {
   return r.json() as Promise<T>;
 }
 
+/** A sign-in link's one-time code for a token of this browser (401 when used or expired). */
+export async function exchangeCode(code: string): Promise<string> {
+  const r = await fetch("/api/auth/exchange", {
+    method: "POST",
+    headers: { "Content-Type": "application/json" },
+    body: JSON.stringify({ code }),
+  });
+  if (r.status === 401) throw new Unauthorized("the sign-in code was used already or has expired");
+  if (!r.ok) throw new ApiError(r.status, await r.text());
+  return ((await r.json()) as { token: string }).token;
+}
+
 export async function postForm<T>(path: string, form: FormData): Promise<T> {
   return (await request(path, { method: "POST", body: form })).json() as Promise<T>;
 }
@@ -308,4 +320,70 @@ export async function follow(jobId: number, after: number, h: StreamHandlers, si
     }
     await new Promise((res) => setTimeout(res, 2000));
   }
+}
+
+/** The figures of a policy's sidecar evaluation (GET /api/policies; null: not measured). */
+export interface PolicyFigures {
+  episodes: number | null;
+  falls: number | null;
+  success_rate: number | null;
+  mpjpe_mm: number | null;
+  pose_error: number | null;
+  dtw_cost: number | null;
+  episode_length: number | null;
+}
+
+/** A policy of policies/ as the Policies page lists it: its sidecar, figures and newest clip. */
+export interface PolicyListing extends ShippedPolicy {
+  size_bytes: number;
+  metadata: Record<string, any> | null;
+  figures: PolicyFigures;
+  clip: Clip | null;
+}
+
+/** A trial of a sweep (GET /api/sweeps/{id}): one job at one point of the space and seed. */
+export interface SweepTrial {
+  number: number;
+  params: Record<string, unknown>;
+  seed: number;
+  job_id: number | null;
+  job_state: string | null;
+  state: string;
+  value: number | null;
+  pruned_step: number | null;
+  last_step: number | null;
+  error: string | null;
+}
+
+export interface SweepSummary {
+  id: number;
+  name: string | null;
+  kind: string;
+  state: string;
+  experiment_id: number | null;
+  trials_total: number;
+  trials: Record<string, number>;
+  objective: { metric: string; mode: string; direction: string };
+  best: SweepTrial | null;
+  created_at: string;
+  finished_at: string | null;
+}
+
+export interface SweepDetail extends SweepSummary {
+  spec: Record<string, any>;
+  base_config: Record<string, any>;
+  trial_list: SweepTrial[];
+  importances: Record<string, number>;
+}
+
+/** A group of runs as one curve: mean or IQM with a bootstrap 95 % band. */
+export interface GroupCurve {
+  label: string;
+  params: Record<string, unknown>;
+  job_ids: number[];
+  runs: number;
+  x: number[];
+  center: number[];
+  low: number[];
+  high: number[];
 }

@@ -1,19 +1,30 @@
 // The dashboard shell: sign-in, navigation and the page for the current #/route.
 import { render } from "preact";
 import { useEffect, useState } from "preact/hooks";
-import { Unauthorized, get, setToken, token } from "./api";
+import { Unauthorized, exchangeCode, get, setToken, token } from "./api";
 import { ComparePage } from "./pages/Compare";
 import { JobPage } from "./pages/Job";
 import { JobsPage } from "./pages/Jobs";
 import { MotionPage, MotionsPage } from "./pages/Motions";
+import { PoliciesPage } from "./pages/Policies";
 import { SignIn } from "./pages/SignIn";
 import { SubmitPage } from "./pages/Submit";
+import { SweepPage } from "./pages/Sweep";
+import { SweepsPage } from "./pages/Sweeps";
 import { WorkersPage } from "./pages/Workers";
 import "./style.css";
 import { go, useRoute } from "./util";
 
-// A sign-in link (#token=...&next=/jobs/3) keeps the token and drops it from the address bar;
-// the fragment never reaches the server, so no log holds it.
+// A sign-in link (#code=...&next=/jobs/3) carries a one-time code: it leaves the address bar
+// at once and is exchanged for a token, so a browser's history keeps only a spent code.
+function takeLinkCode(): { code: string } | null {
+  const m = location.hash.match(/^#code=([^&]+)(?:&next=(.*))?$/);
+  if (!m) return null;
+  history.replaceState(null, "", `${location.pathname}#${m[2] ? decodeURIComponent(m[2]) : "/"}`);
+  return { code: decodeURIComponent(m[1]) };
+}
+
+// #token=...&next=... (scripts and tests): kept, and dropped from the address bar.
 function takeLinkToken(): void {
   const m = location.hash.match(/^#token=([^&]+)(?:&next=(.*))?$/);
   if (!m) return;
@@ -25,7 +36,9 @@ const NAV = [
   ["jobs", "Jobs"],
   ["submit", "Submit"],
   ["compare", "Compare"],
+  ["sweeps", "Sweeps"],
   ["motions", "Motions"],
+  ["policies", "Policies"],
   ["workers", "Workers"],
 ];
 
@@ -33,6 +46,14 @@ function App() {
   const route = useRoute();
   const [signedIn, setSignedIn] = useState(!!token());
   const [refused, setRefused] = useState<string | null>(null);
+
+  useEffect(() => {
+    if (!linkCode) return;
+    exchangeCode(linkCode.code).then(
+      (t) => { setToken(t); setRefused(null); setSignedIn(true); },
+      () => setRefused("That sign-in link was used already or has expired; paste a token."),
+    );
+  }, []);
 
   useEffect(() => {
     if (!signedIn) return;
@@ -67,7 +88,10 @@ function App() {
   else if (page === "compare") body = <ComparePage query={route.query} />;
   else if (page === "motions" && arg) body = <MotionPage name={arg} />;
   else if (page === "motions") body = <MotionsPage />;
+  else if (page === "policies") body = <PoliciesPage />;
   else if (page === "workers") body = <WorkersPage />;
+  else if (page === "sweeps" && arg) body = <SweepPage id={Number(arg)} />;
+  else if (page === "sweeps") body = <SweepsPage />;
   else body = <JobsPage query={route.query} />;
   const current = page ?? "jobs";
   return (
@@ -82,7 +106,7 @@ function App() {
           ))}
         </nav>
         <span class="spacer" />
-        <a class="muted" href="/api/docs">API</a>
+        <a class="muted" href="/api/openapi.json">API</a>
         <button
           type="button"
           id="signout"
@@ -100,5 +124,6 @@ function App() {
   );
 }
 
+const linkCode = takeLinkCode();
 takeLinkToken();
 render(<App />, document.getElementById("app")!);

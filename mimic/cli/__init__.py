@@ -3,9 +3,21 @@
 import argparse
 import sys
 
-from mimic.cli import bc, dataset, dynamics, evaluate, job, milo, motion, play, policy, train
+from mimic.cli import (
+    bc,
+    dataset,
+    dynamics,
+    evaluate,
+    job,
+    milo,
+    motion,
+    play,
+    policy,
+    sweep,
+    train,
+)
 
-COMMAND_GROUPS = [motion, job, train, evaluate, policy, play, dataset, dynamics, milo, bc]
+COMMAND_GROUPS = [motion, job, train, evaluate, policy, play, dataset, dynamics, milo, bc, sweep]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -74,9 +74,13 @@ call("POST", f"/api/jobs/{job}/cancel", "/api/jobs/{job_id}/cancel")
 call("POST", f"/api/jobs/{job}/clone", "/api/jobs/{job_id}/clone", json={"overrides": {}})
 call("PATCH", f"/api/experiments/{exp}", "/api/experiments/{experiment_id}",
      json={"notes": "n"})
+sweep = call("POST", "/api/sweeps", "/api/sweeps", json={
+    "base": {"kind": "synthetic", "config": {}}, "space": {"lr": [0.01, 0.02]},
+    "objective": {"metric": "loss"}, "sampler": {"type": "grid"}}).json()["id"]
+call("POST", f"/api/sweeps/{sweep}/cancel", "/api/sweeps/{sweep_id}/cancel")
 
 values = {"job_id": job, "experiment_id": exp, "name": "tfjump",
-          "clip_id": "0" * 32, "checkpoint_id": "0" * 32}
+          "clip_id": "0" * 32, "checkpoint_id": "0" * 32, "sweep_id": sweep}
 # every route of every module in backend/routes, mounted under /api by create_app
 route_modules = [importlib.import_module(m.name)
                  for m in pkgutil.iter_modules(backend.routes.__path__, "backend.routes.")]
