@@ -38,6 +38,10 @@ rollout:
   env_threads: 1
   finish_episodes: true
   exploration: {rate_begin: 1.0, rate_end: 0.2, anneal_samples: 64.0e+6}
+# the update on both cores: it runs while the rollout processes wait (bench/
+# learn_throughput.py on a quiet machine: 2,137 against 1,879 samples/s with 1); on a
+# machine that other work keeps busy its threads wait on each other: set 1 there
+torch_threads: 2
 iterations: 100000
 checkpoint_every: 25
 eval_every: 100

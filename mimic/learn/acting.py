@@ -14,7 +14,10 @@ from mimic.learn.networks import GaussianPolicy
 
 # episode-level info keys an env reports at episode end (MimicLab's imitation envs)
 EPISODE_METRICS = ("dtw_cost", "pose_error")
-FORWARD_ROWS = 16  # a 16-row forward of the 1024-512 net costs ~1.2x an 8-row one (CPU)
+# the shipped humanoid configs step 4 slots per rollout process: a 4-row forward of the 1024-512
+# net costs 352 µs here, a 16-row one 613 (one thread); end to end 2,314 against 2,137 samples/s
+# (bench/learn_throughput.py, 2026-12-19). Groups of many slots pay more forwards.
+FORWARD_ROWS = 4
 
 
 def batched_means(policy: GaussianPolicy, obs: np.ndarray) -> np.ndarray:
