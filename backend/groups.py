@@ -1,5 +1,5 @@
-"""A group of runs drawn as one curve: at each point of a common x grid (samples or wall
-clock), the mean or the interquartile mean (IQM) of the runs' values, with a bootstrap 95 %
+"""A group of runs drawn as one curve: at each point of a common x grid (steps, samples or
+wall clock), the mean or the interquartile mean (IQM) of the runs' values, with a bootstrap 95 %
 confidence band across the runs (scipy.stats.bootstrap, percentile method: with a handful
 of seeds BCa's jackknife is unstable). IQM after Agarwal et al. 2021, "Deep RL at the Edge
 of the Statistical Precipice": the mean of the middle 50 % of the runs.
@@ -19,7 +19,12 @@ from sqlalchemy.orm import Session
 from backend.downsample import read_series
 
 Stat = Literal["mean", "iqm"]
-Axis = Literal["step", "wall_time"]
+Axis = Literal["step", "samples", "wall_time"]
+SAMPLES = "samples"  # the metric a training run logs its sample count under
+
+
+class NoAxis(ValueError):
+    """A job of the group does not log what the x axis asks for."""
 CONFIDENCE = 0.95
 
 
@@ -87,7 +92,13 @@ def job_curves(
     max_points = 4 * points
     for job_id in job_ids:
         series = read_series(s, job_id, metric, None, None, max_points)
-        x = np.asarray(series.step if axis == "step" else series.wall_time, float)
+        if axis == "samples":  # the run's sample count at each of the metric's steps
+            counts = read_series(s, job_id, SAMPLES, None, None, max_points)
+            if not counts.step:
+                raise NoAxis(f"job {job_id} logs no {SAMPLES!r} metric to draw against")
+            x = np.interp(series.step, counts.step, counts.value)
+        else:
+            x = np.asarray(series.step if axis == "step" else series.wall_time, float)
         y = np.asarray(series.value, float)
         order = np.argsort(x, kind="stable")
         out.append((x[order], y[order]))

@@ -12,7 +12,7 @@ from sqlalchemy.orm import Session
 
 from backend.db import Database
 from backend.deps import AppSettings, DbSession, Queue, get_db
-from backend.groups import Axis, Stat, band, job_curves
+from backend.groups import Axis, NoAxis, Stat, band, job_curves
 from backend.models import Job, Sweep, SweepTrial
 from backend.routes.jobs import (
     check_config_size,
@@ -191,7 +191,7 @@ def sweep_groups(
     out = []
     for members in groups.values():
         job_ids = [t.job_id for t in members]
-        b = band(job_curves(s, job_ids, metric, x, points), stat, points)
+        b = band(curves(s, job_ids, metric, x, points), stat, points)
         label = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
                           for k, v in members[0].params.items())  # fmt: skip
         out.append(
@@ -207,6 +207,13 @@ def sweep_groups(
             )  # fmt: skip
         )
     return out
+
+
+def curves(s: DbSession, job_ids: list[int], metric: str, x: Axis, points: int):
+    try:
+        return job_curves(s, job_ids, metric, x, points)
+    except NoAxis as e:
+        raise HTTPException(422, [{"loc": ["query", "x"], "msg": str(e)}]) from None
 
 
 @router.get("/groups/curve")
@@ -230,6 +237,6 @@ def group_curve(
     found = set(s.scalars(select(Job.id).where(Job.id.in_(ids))))
     if missing := [i for i in ids if i not in found]:
         raise HTTPException(422, [{"loc": ["query", "job_ids"], "msg": f"no jobs {missing}"}])
-    b = band(job_curves(s, ids, metric, x, points), stat, points)
+    b = band(curves(s, ids, metric, x, points), stat, points)
     return GroupCurve(label=f"{len(ids)} jobs", job_ids=ids, runs=b.runs, x=b.x,
                       center=b.center, low=b.low, high=b.high)  # fmt: skip

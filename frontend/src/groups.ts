@@ -122,3 +122,11 @@ export function centreLine(runs: { x: ArrayLike<number>; y: ArrayLike<number> }[
   });
   return { x: xs, y: ys };
 }
+
+export type GroupX = "step" | "samples" | "wall_time";
+
+/** The words of an API refusal's detail ([{loc, msg}] or a string), for showing as is. */
+export function refusal(detail: unknown): string {
+  if (Array.isArray(detail)) return detail.map((d) => (d && typeof d === "object" && "msg" in d ? String(d.msg) : JSON.stringify(d))).join("; ");
+  return typeof detail === "string" ? detail : JSON.stringify(detail);
+}

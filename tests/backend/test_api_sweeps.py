@@ -159,6 +159,23 @@ def test_group_curves_are_the_mean_of_the_seeds_with_a_band(service):
     assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["query", "job_ids"]
     r = service.get("/api/groups/curve", params={"job_ids": "99999", "metric": "loss"})
     assert r.status_code == 422 and "99999" in r.text
+    # against samples: each run's `samples` metric at the metric's steps (100 and 300 a step)
+    for job, per_step in zip(jobs[:2], (100, 300), strict=True):
+        insert_metrics(service.db, [{"job_id": job, "name": "samples", "step": k,
+                                     "wall_time": k * 0.1, "value": per_step * k}
+                                    for k in range(1, 11)])  # fmt: skip
+    by_samples = service.get(
+        "/api/groups/curve",
+        params={"job_ids": f"{jobs[0]},{jobs[1]}", "metric": "loss", "x": "samples", "points": 3},
+    ).json()
+    # the grid spans what both runs cover: 300 samples (the slower run's step 3) to 1000
+    assert by_samples["x"] == [300.0, 650.0, 1000.0] and by_samples["center"] == [2.0] * 3
+    r = service.get(
+        "/api/groups/curve",
+        params={"job_ids": f"{jobs[0]},{jobs[2]}", "metric": "loss", "x": "samples"},
+    )
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["query", "x"]
+    assert f"job {jobs[2]} logs no 'samples' metric" in r.text
 
 
 def test_optunas_own_storage_cannot_share_the_service_database(tmp_path):

@@ -1,10 +1,13 @@
-// Compare runs: pick jobs (or an experiment), overlay a metric with a colour per run, and
-// tabulate where their configs differ and their final evaluations.
+// Compare runs: pick jobs (or an experiment), overlay a metric with a colour per run (or draw
+// them as one group: mean or IQM with the service's bootstrap 95 % band), and tabulate where
+// their configs differ and their final evaluations.
 import { useEffect, useState } from "preact/hooks";
-import type { EvalRecord, Experiment, Job, JobTable } from "../api";
-import { get, metrics, seriesNames } from "../api";
+import type { EvalRecord, Experiment, GroupCurve, Job, JobTable } from "../api";
+import { ApiError, get, metrics, seriesNames } from "../api";
 import type { Line } from "../components/Chart";
 import { Chart } from "../components/Chart";
+import type { GroupX } from "../groups";
+import { refusal } from "../groups";
 import type { Series, XAxis } from "../series";
 import { chartOrder, configDiff, ema, xValues } from "../series";
 import { PALETTE, go, num } from "../util";
@@ -31,6 +34,38 @@ function show(v: unknown): string {
   return typeof v === "string" ? v : JSON.stringify(v);
 }
 
+const GROUP_X: Record<XAxis, GroupX> = { iteration: "step", samples: "samples", wall_time: "wall_time" };
+
+/** The compared jobs as one curve from /api/groups/curve; a refusal (a run without the x
+ * axis's metric, say) is shown as the service words it. */
+function GroupChart({ ids, metric, axis, log }: { ids: number[]; metric: string; axis: XAxis; log: boolean }) {
+  const [stat, setStat] = useState<"mean" | "iqm">("mean");
+  const [curve, setCurve] = useState<GroupCurve | null>(null);
+  const [error, setError] = useState<string | null>(null);
+  useEffect(() => {
+    const ctl = new AbortController();
+    setCurve(null);
+    setError(null);
+    const q = new URLSearchParams({ job_ids: ids.join(","), metric, x: GROUP_X[axis], stat, points: "200" });
+    get<GroupCurve>(`/api/groups/curve?${q}`, ctl.signal).then(setCurve, (e) => {
+      if (!ctl.signal.aborted) setError(e instanceof ApiError ? refusal(e.detail) : String(e.message ?? e));
+    });
+    return () => ctl.abort();
+  }, [ids.join(","), metric, axis, stat]);
+  const lines = curve && curve.x.length ? [{ label: `${curve.label} (${stat === "iqm" ? "IQM" : "mean"})`, color: PALETTE[0], x: curve.x, y: curve.center, lo: curve.low, hi: curve.high }] : [];
+  return (
+    <div class="group-chart">
+      <div class="toolbar">
+        <label>centre <select id="compare-stat" value={stat} onChange={(e) => setStat((e.target as HTMLSelectElement).value as "mean" | "iqm")}><option value="mean">mean</option><option value="iqm">IQM</option></select></label>
+        <span class="muted">shaded: bootstrap 95 % confidence band across {curve ? `the ${curve.runs} runs` : "the runs"}</span>
+      </div>
+      {error ? <p class="error" role="alert" id="group-error">{error}</p>
+        : curve === null ? <p class="muted">Loading…</p>
+        : <Chart title={`${metric} as one group`} lines={lines} log={log && curve.low.every((v) => v > 0)} xKind={axis} height={320} />}
+    </div>
+  );
+}
+
 export function ComparePage({ query }: { query: URLSearchParams }) {
   const ids = (query.get("ids") ?? "").split(",").map(Number).filter((n) => n > 0);
   const [runs, setRuns] = useState<Run[]>([]);
@@ -38,6 +73,7 @@ export function ComparePage({ query }: { query: URLSearchParams }) {
   const [axis, setAxis] = useState<XAxis>("iteration");
   const [smooth, setSmooth] = useState(0);
   const [log, setLog] = useState(false);
+  const [grouped, setGrouped] = useState(false);
   const [curves, setCurves] = useState<Record<number, { s?: Series; samples?: Series }>>({});
   const [search, setSearch] = useState("");
   const [found, setFound] = useState<JobTable | null>(null);
@@ -140,10 +176,13 @@ export function ComparePage({ query }: { query: URLSearchParams }) {
                 <option value="iteration">iteration</option><option value="samples">samples</option><option value="wall_time">wall clock</option>
               </select>
             </label>
-            <label>smoothing <input type="range" min={0} max={0.99} step={0.01} value={smooth} onInput={(e) => setSmooth(Number((e.target as HTMLInputElement).value))} /></label>
+            <label><input type="checkbox" id="as-group" checked={grouped} onChange={() => setGrouped(!grouped)} /> as one group</label>
+            {!grouped && <label>smoothing <input type="range" min={0} max={0.99} step={0.01} value={smooth} onInput={(e) => setSmooth(Number((e.target as HTMLInputElement).value))} /></label>}
             <label><input type="checkbox" checked={log} onChange={() => setLog(!log)} /> log scale</label>
           </div>
-          <div class="charts one">{chosen && <Chart title={chosen} lines={lines} log={log} xKind={axis} height={320} />}</div>
+          <div class="charts one">
+            {chosen && (grouped ? <GroupChart ids={runs.map((r) => r.job.id)} metric={chosen} axis={axis} log={log} /> : <Chart title={chosen} lines={lines} log={log} xKind={axis} height={320} />)}
+          </div>
           <div class="two-col">
             <div class="card">
               <h3>Config differences</h3>

@@ -53,7 +53,7 @@ function ParallelCoordinates({ sweep }: { sweep: SweepDetail }) {
 
 function Groups({ sweep }: { sweep: SweepDetail }) {
   const [stat, setStat] = useState<"mean" | "iqm">("mean");
-  const [x, setX] = useState<"step" | "wall_time">("step");
+  const [x, setX] = useState<"step" | "samples" | "wall_time">("step");
   const [groups, setGroups] = useState<GroupCurve[] | null>(null);
   const [log, setLog] = useState(true);
   const done = Object.entries(sweep.trials).filter(([k]) => k !== "running").reduce((a, [, n]) => a + n, 0);
@@ -73,11 +73,11 @@ function Groups({ sweep }: { sweep: SweepDetail }) {
       <div class="toolbar">
         <h3>Groups: {sweep.objective.metric}</h3>
         <label>centre <select id="group-stat" value={stat} onChange={(e) => setStat((e.target as HTMLSelectElement).value as "mean" | "iqm")}><option value="mean">mean</option><option value="iqm">IQM</option></select></label>
-        <label>against <select id="group-x" value={x} onChange={(e) => setX((e.target as HTMLSelectElement).value as "step" | "wall_time")}><option value="step">steps</option><option value="wall_time">wall clock</option></select></label>
+        <label>against <select id="group-x" value={x} onChange={(e) => setX((e.target as HTMLSelectElement).value as "step" | "samples" | "wall_time")}><option value="step">steps</option><option value="samples">samples</option><option value="wall_time">wall clock</option></select></label>
         <label><input type="checkbox" id="group-log" checked={log} onChange={(e) => setLog((e.target as HTMLInputElement).checked)} /> log y</label>
         <span class="muted">shaded: bootstrap 95 % confidence band across the seeds</span>
       </div>
-      {groups === null ? <p class="muted">Loading…</p> : <Chart title={`${sweep.objective.metric} by group`} lines={lines} log={log && lines.every((l) => l.lo.every((v) => v > 0))} xKind={x === "step" ? "iteration" : "wall_time"} height={260} />}
+      {groups === null ? <p class="muted">Loading…</p> : <Chart title={`${sweep.objective.metric} by group`} lines={lines} log={log && lines.every((l) => l.lo.every((v) => v > 0))} xKind={x === "step" ? "iteration" : x === "samples" ? "samples" : "wall_time"} height={260} />}
     </div>
   );
 }
