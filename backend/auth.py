@@ -198,7 +198,7 @@ class Authenticate:
         await self.app(scope, receive, send)
 
 
-def require_token(
+async def require_token(
     request: Request, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer)]
 ) -> int:
     """The caller's token id, as `Authenticate` found it (the bearer dependency puts the

@@ -1,4 +1,7 @@
-"""FastAPI dependencies: the database session, settings and queue of the running app."""
+"""FastAPI dependencies: the database session, settings and queue of the running app.
+
+Those that do no I/O are `async def`: FastAPI runs a plain `def` dependency in its thread
+pool, and each such hop costs a request more than the lookup itself."""
 
 from collections.abc import Iterator
 from typing import Annotated
@@ -12,15 +15,15 @@ from backend.queue import JobQueue
 from backend.settings import Settings
 
 
-def get_db(request: Request) -> Database:
+async def get_db(request: Request) -> Database:
     return request.app.state.db
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def get_queue(request: Request) -> JobQueue:
+async def get_queue(request: Request) -> JobQueue:
     return request.app.state.queue
 
 

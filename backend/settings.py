@@ -104,6 +104,13 @@ class Settings(BaseSettings):
         "(the supervisor fails the job above it; each process also gets it as RLIMIT_DATA); "
         "0: none",
     )
+    motion_check_timeout_s: float = Field(
+        120.0,
+        ge=0,
+        le=3600,
+        description="a BVH upload's open-loop PD-tracking check (a child process: "
+        "backend/pd_check.py) is given up after this; 0: uploads skip the check",
+    )
     # per-job quotas (worker.quotas): a job over one fails, naming it; 0: none
     job_max_run_dir_mb: int = Field(20 << 10, ge=0, description="bytes of a job's run directory")
     job_max_checkpoints_per_min: int = Field(

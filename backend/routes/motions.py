@@ -3,15 +3,16 @@ positions sampled at 30 Hz for a 3D viewer (numpy forward kinematics; no MuJoCo 
 
 A `.bvh` upload is retargeted onto the humanoid (mimic.motion.bvh_import) and stored as the
 clip it becomes, with its quality report and its source skeleton for the viewer. The report's
-open-loop PD-tracking check needs MuJoCo, which this process never loads: it is left out
-(`pd_tracking: null`); `mimic motion import` runs it.
+open-loop PD-tracking check needs MuJoCo, which this process never loads: a child process runs
+it (backend/pd_check.py), as `mimic motion import` does in its own.
 """
 
 import json
 import math
 import re
 import tempfile
-from functools import lru_cache
+from collections.abc import Callable
+from functools import lru_cache, partial
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -23,6 +24,7 @@ from sqlalchemy.exc import IntegrityError
 
 from backend.deps import AppSettings, DbSession
 from backend.models import MotionUpload
+from backend.pd_check import pd_tracking_in_child
 from backend.schemas import MotionDetail, MotionOut, SourceSkeleton
 from mimic.characters import forward_kinematics
 from mimic.motion import Motion, MotionFormatError, load_motion, shipped_motions
@@ -138,10 +140,14 @@ class BvhOptions:
 
 
 def import_upload(
-    data: bytes, filename: str, options: dict, joint_map: tuple[bytes, str] | None
+    data: bytes,
+    filename: str,
+    options: dict,
+    joint_map: tuple[bytes, str] | None,
+    pd_check: Callable[[Path], dict] | None = None,
 ) -> tuple[Motion, str, dict, dict]:
     """(clip, clip file text, report, source skeleton) of a BVH upload, or MotionFormatError
-    naming the upload (and the joint map), line and field. No physics check: see above."""
+    naming the upload (and the joint map), line and field. `pd_check`: see above."""
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "upload.bvh"
         path.write_bytes(data)
@@ -152,7 +158,7 @@ def import_upload(
             names[str(map_path)] = joint_map[1]
             options = {**options, "skeleton": str(map_path)}
         try:
-            got = import_bvh(path, **options)
+            got = import_bvh(path, **options, pd_check=pd_check)
         except MotionFormatError as e:
             message = str(e)
             for tmp_name, upload_name in names.items():
@@ -261,6 +267,12 @@ def upload_motion(
         select(MotionUpload.id).where(MotionUpload.name == name)
     ):
         raise HTTPException(409, f"a motion named {name!r} exists already")
+    # end the transaction: on SQLite it holds the write lock, which the import and its physics
+    # check (seconds) must not (the insert below finds a name taken meanwhile)
+    s.rollback()
+    check = None
+    if settings.motion_check_timeout_s > 0:
+        check = partial(pd_tracking_in_child, settings=settings)
     report = figure = None
     try:
         if bvh_file:
@@ -268,7 +280,7 @@ def upload_motion(
             if joint_map is not None:
                 map_data = read_limited(joint_map, settings.max_upload_bytes, "joint map")
                 the_map = (map_data, joint_map.filename or "joint_map.yaml")
-            motion, text, report, figure = import_upload(data, filename, bvh.given, the_map)
+            motion, text, report, figure = import_upload(data, filename, bvh.given, the_map, check)
         else:
             text = data.decode("utf-8")
             motion = parse_upload(text, filename)

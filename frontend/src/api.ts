@@ -127,7 +127,17 @@ export interface Stats {
   max: number;
 }
 
-/** A BVH import's quality report (mimic/motion/bvh_import.py); pd_tracking is null from the API. */
+/** The open-loop PD-tracking check of an imported clip (mimic/envs/pd_tracking.py). */
+export interface PdTracking {
+  episodes: number;
+  horizon_s: number;
+  time_to_fall_s: number;
+  fall_rate: number;
+  pose_error_m: number;
+  dtw_cost: number;
+}
+
+/** A BVH import's quality report (mimic/motion/bvh_import.py); pd_tracking: backend/pd_check.py. */
 export interface ImportReport {
   source: { file: string; frames: number; frame_time_s: number; joints: number; skeleton_map: string; units: string; up: string; scale: number };
   clip: { frames: number; frame_time_s: number; duration_s: number; loop: string; loop_detected: string; first_last_mean_rotation_deg: number };
@@ -136,7 +146,7 @@ export interface ImportReport {
   feet: FootReport;
   hinge_residual_deg: Record<string, Stats>;
   max_middle_hinge: { deg: number; joint: string | null; frame: number | null };
-  pd_tracking: Record<string, any> | null;
+  pd_tracking: PdTracking | { error: string } | null;
 }
 
 export interface FootReport {

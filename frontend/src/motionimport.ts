@@ -79,6 +79,16 @@ export function reportRows(r: ImportReport): ReportRow[] {
   return [...rows.values()];
 }
 
+/** The open-loop PD-tracking check in words: its figures, why it could not run, or that it was off. */
+export function pdTrackingText(pd: ImportReport["pd_tracking"]): string {
+  if (pd === null) return "not run (the server's motion_check_timeout_s is 0)";
+  if ("error" in pd) return `not run: ${pd.error}`;
+  return (
+    `${pd.time_to_fall_s.toFixed(2)} s to fall (of ${pd.horizon_s} s), fall rate ${pd.fall_rate.toFixed(2)}, ` +
+    `pose error ${pd.pose_error_m.toFixed(3)} m, DTW cost ${pd.dtw_cost.toFixed(1)}, over ${pd.episodes} episodes`
+  );
+}
+
 function round(v: number): number {
   return Math.round(v * 100) / 100;
 }

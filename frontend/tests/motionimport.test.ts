@@ -1,6 +1,6 @@
 import { describe, expect, it } from "vitest";
 import type { ImportReport, Motion } from "../src/api";
-import { BVH_DEFAULTS, motionOptions, motionReference, reportRows, shifted, uploadFields } from "../src/motionimport";
+import { BVH_DEFAULTS, motionOptions, motionReference, pdTrackingText, reportRows, shifted, uploadFields } from "../src/motionimport";
 
 const motion = (name: string, source: string): Motion => ({ name, source, id: null, num_frames: 39, duration: 1.2666, loop: "wrap" });
 
@@ -50,5 +50,11 @@ describe("source skeleton and report", () => {
       { joint: "right_knee", error_mean_cm: 0.5, error_max_cm: 1.01, hinge_mean_deg: 1.23, hinge_max_deg: 4.5 },
       { joint: "left_elbow", error_mean_cm: null, error_max_cm: null, hinge_mean_deg: 0, hinge_max_deg: 0 },
     ]);
+  });
+  it("words the PD-tracking check: figures, the reason it did not run, or off", () => {
+    const pd = { episodes: 2, horizon_s: 3, time_to_fall_s: 0.9667, fall_rate: 1, pose_error_m: 0.1859, dtw_cost: 67.5991 };
+    expect(pdTrackingText(pd)).toBe("0.97 s to fall (of 3 s), fall rate 1.00, pose error 0.186 m, DTW cost 67.6, over 2 episodes");
+    expect(pdTrackingText({ error: "the check did not finish within 0.05 s" })).toBe("not run: the check did not finish within 0.05 s");
+    expect(pdTrackingText(null)).toContain("motion_check_timeout_s is 0");
   });
 });

@@ -1,5 +1,6 @@
-"""`mimic motion inspect|render|import|export`: facts about a clip, its kinematic playback as
-MP4, a BVH file retargeted into a clip (with a quality report), and a clip as BVH."""
+"""`mimic motion inspect|render|check|import|export`: facts about a clip, its kinematic
+playback as MP4, the open-loop PD-tracking check, a BVH file retargeted into a clip (with a
+quality report), and a clip as BVH."""
 
 import argparse
 import json
@@ -31,6 +32,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     render.add_argument("--shadows", action="store_true", help="shadows (~4x slower on CPU)")
     render.add_argument("--reflections", action="store_true", help="floor reflections")
     render.set_defaults(func=_render)
+
+    check = cmds.add_parser(
+        "check", help="open-loop PD tracking: can the physics follow the clip without a policy?"
+    )
+    check.add_argument("file", help="clip file, or a shipped clip's name")
+    check.add_argument("--episodes", type=int, default=2, help="reference-state starts (default 2)")
+    check.add_argument("--seconds", type=float, default=3.0, help="horizon of each (default 3)")
+    check.add_argument("--json", action="store_true", help="print JSON")
+    check.set_defaults(func=_check)
 
     imp = cmds.add_parser("import", help="retarget a BVH file onto the humanoid as a clip")
     imp.add_argument("file", help="a .bvh file")
@@ -148,6 +158,29 @@ def _open_loop_tracking(clip) -> dict:
     from mimic.envs.pd_tracking import open_loop_tracking
 
     return open_loop_tracking(clip)
+
+
+def _check(args: argparse.Namespace) -> int:
+    from mimic.cli import CommandError
+
+    if not 1 <= args.episodes <= 1000:
+        raise CommandError(f"--episodes must be between 1 and 1000, got {args.episodes}")
+    if not 0.1 <= args.seconds <= 600:
+        raise CommandError(f"--seconds must be between 0.1 and 600, got {args.seconds:g}")
+    clip = _load(args.file).path
+    import mimic.envs  # noqa: F401  (registers the mimic/ ids)
+    from mimic.envs.pd_tracking import open_loop_tracking
+
+    got = open_loop_tracking(clip, episodes=args.episodes, horizon=args.seconds)
+    if args.json:
+        print(json.dumps(got))
+    else:
+        print(
+            f"{clip}: {got['time_to_fall_s']:.2f} s to fall (of {got['horizon_s']:g} s), fall "
+            f"rate {got['fall_rate']:.2f}, pose error {got['pose_error_m']:.3f} m, DTW cost "
+            f"{got['dtw_cost']:.1f}, over {got['episodes']} episodes"
+        )
+    return 0
 
 
 def _import(args: argparse.Namespace) -> int:

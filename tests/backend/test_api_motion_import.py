@@ -7,7 +7,9 @@ import pytest
 import yaml
 from sqlalchemy import func, select
 
+import mimic.envs  # noqa: F401  (registers the env the PD check runs)
 from backend.models import MotionUpload
+from mimic.envs.pd_tracking import open_loop_tracking
 from mimic.motion import load_motion, motion_path
 from mimic.motion.bvh_export import clip_to_bvh
 from mimic.motion.skeleton_maps import HUMANOID_JOINTS
@@ -29,7 +31,7 @@ def upload(svc, filename: str, data: bytes, **form):
     return svc.post("/api/motions", files={"file": (filename, data)}, data=form)
 
 
-def test_bvh_upload_is_listed_with_its_report_and_source_skeleton(service):
+def test_bvh_upload_is_listed_with_its_report_and_source_skeleton(service, tmp_path):
     r = upload(service, "mywalk.bvh", walk_bvh(), skeleton="humanoid", fps="30")
     assert r.status_code == 201, r.text
     assert r.json()["source"] == "imported" and r.json()["loop"] == "wrap"
@@ -41,7 +43,12 @@ def test_bvh_upload_is_listed_with_its_report_and_source_skeleton(service):
     assert (
         report["source"]["file"] == "mywalk.bvh" and report["source"]["skeleton_map"] == "humanoid"
     )
-    assert report["pd_tracking"] is None  # the API never loads MuJoCo
+    # a child process ran the open-loop PD check on the stored clip: the figures it gives here
+    with service.db.session() as s:
+        text = s.scalar(select(MotionUpload.text).where(MotionUpload.name == "mywalk"))
+    clip = tmp_path / "humanoid3d_mywalk.txt"
+    clip.write_text(text)
+    assert report["pd_tracking"] == open_loop_tracking(clip)
     assert report["position_error_m"]["mean"] < 0.01
     assert set(report["position_error_m"]["per_joint"]) <= set(HUMANOID_JOINTS)
     assert {"right_knee", "left_elbow"} <= set(report["hinge_residual_deg"])
@@ -64,6 +71,19 @@ def test_bvh_upload_is_listed_with_its_report_and_source_skeleton(service):
         "import_report" in detail
         and service.get("/api/motions/walk").json()["import_report"] is None
     )
+
+
+def test_a_pd_check_that_cannot_finish_is_reported_and_the_clip_still_stored(sqlite_service):
+    sqlite_service.settings.motion_check_timeout_s = 0.05  # not even MuJoCo's import
+    r = upload(sqlite_service, "slow.bvh", walk_bvh(), skeleton="humanoid")
+    assert r.status_code == 201, r.text
+    report = sqlite_service.get("/api/motions/slow").json()["import_report"]
+    assert report["pd_tracking"] == {"error": "the check did not finish within 0.05 s"}
+
+    sqlite_service.settings.motion_check_timeout_s = 0  # off
+    assert upload(sqlite_service, "unchecked.bvh", walk_bvh()).status_code == 201
+    report = sqlite_service.get("/api/motions/unchecked").json()["import_report"]
+    assert report["pd_tracking"] is None and uploads(sqlite_service) == 2
 
 
 def test_an_imported_motion_is_a_job_config_reference(service):

@@ -74,7 +74,7 @@ export function MotionUpload({ idPrefix, onUploaded, nested }: Props) {
           {choice("units", "units")}
           {choice("up", "up axis")}
           {choice("loop", "loop")}
-          <small class="hint">Retargeted onto the humanoid; the motion's page shows the quality report. The physics (PD-tracking) check runs only in <code>mimic motion import</code>.</small>
+          <small class="hint">Retargeted onto the humanoid; the motion's page shows the quality report. The server also runs the physics (open-loop PD-tracking) check on it, a few seconds.</small>
         </fieldset>
       )}
       {nested ? (

@@ -6,7 +6,7 @@ import type { ImportReport, Motion, MotionDetail } from "../api";
 import { get } from "../api";
 import { MotionUpload } from "../components/MotionUpload";
 import type { Viewer3D as ViewerType } from "../components/Viewer3D";
-import { BESIDE, motionReference, reportRows, shifted } from "../motionimport";
+import { BESIDE, motionReference, pdTrackingText, reportRows, shifted } from "../motionimport";
 import { go, num } from "../util";
 
 export function MotionsPage() {
@@ -91,7 +91,7 @@ function ImportReportCard({ r }: { r: ImportReport }) {
           <tr><th>Ground penetration</th><td>{num(r.feet.penetration_cm)} cm, {r.feet.frames_below_ground} frames below ground (before clean-up {num(r.feet_before_cleanup.penetration_cm)} cm)</td></tr>
           <tr><th>Max middle hinge (Euler singularity at 90°)</th><td>{num(hinge.deg)}°{hinge.joint ? ` at ${hinge.joint}, frame ${hinge.frame}` : ""}</td></tr>
           <tr><th>Loop</th><td>{r.clip.loop} (detected {r.clip.loop_detected}; first/last pose {num(r.clip.first_last_mean_rotation_deg)}° apart)</td></tr>
-          <tr><th>PD-tracking check</th><td>{r.pd_tracking ? JSON.stringify(r.pd_tracking) : "not run by the API (mimic motion import runs it)"}</td></tr>
+          <tr><th>PD-tracking check</th><td>{pdTrackingText(r.pd_tracking)}</td></tr>
         </tbody>
       </table>
       <table class="table report-joints">
