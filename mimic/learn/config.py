@@ -204,8 +204,8 @@ class PPOConfig(_Strict):
     clip_ratio: float = Field(0.2, gt=0, lt=1, description="PPO ratio clip ε")
     epochs: int = Field(1, ge=1, le=1000)
     minibatch_size: int = Field(256, ge=1, le=MAX_SAMPLES)
-    actor_lr: float = Field(2e-5, gt=0, description="Adam (DeepMimic: SGD+momentum 2e-6)")
-    critic_lr: float = Field(1e-3, gt=0, description="Adam (DeepMimic: SGD+momentum 5e-4)")
+    actor_lr: float = Field(2e-5, gt=0, le=1.0, description="Adam (DeepMimic: SGD+momentum 2e-6)")
+    critic_lr: float = Field(1e-3, gt=0, le=1.0, description="Adam (DeepMimic: SGD+momentum 5e-4)")
     actor_weight_decay: float = Field(5e-4, ge=0, description="½‖W‖², weights only")
     critic_weight_decay: float = Field(0.0, ge=0)
     normalize_advantages: bool = True
@@ -239,7 +239,7 @@ class TRPOConfig(_Strict):
     cg_damping: float = Field(0.1, ge=0, description="F + damping·I in the products")
     backtrack_iters: int = Field(10, ge=1, le=1000)
     backtrack_coef: float = Field(0.8, gt=0, lt=1)
-    critic_lr: float = Field(1e-3, gt=0, description="Adam")
+    critic_lr: float = Field(1e-3, gt=0, le=1.0, description="Adam")
     critic_epochs: int = Field(5, ge=1, le=1000)
     minibatch_size: int = Field(256, ge=1, le=MAX_SAMPLES)
     critic_weight_decay: float = Field(0.0, ge=0)
@@ -249,7 +249,7 @@ class TRPOConfig(_Strict):
 
 class DiscriminatorConfig(_Strict):
     hidden: Hidden = Field([1024, 512])
-    lr: float = Field(2e-5, gt=0, description="Adam (AMP: SGD+momentum 1e-5)")
+    lr: float = Field(2e-5, gt=0, le=1.0, description="Adam (AMP: SGD+momentum 1e-5)")
     batch_size: int = Field(
         256, ge=1, le=MAX_SAMPLES, description="expert and agent samples per step"
     )
@@ -291,7 +291,7 @@ class BCConfig(_Strict):
     expert: ExpertConfig
     epochs_per_iter: int = Field(1, ge=1, le=1000, description="passes over the data per iteration")
     batch_size: int = Field(256, ge=1, le=MAX_SAMPLES)
-    lr: float = Field(1e-3, gt=0, description="Adam")
+    lr: float = Field(1e-3, gt=0, le=1.0, description="Adam")
     weight_decay: float = Field(0.0, ge=0)
 
 

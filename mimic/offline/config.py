@@ -124,7 +124,7 @@ class DynamicsConfig(_Strict):
     dataset: str = Field(description="dataset file (.pt), Minari directory, or job:ID")
     ensemble_size: int = Field(4, ge=2, le=16, description="N models (>= 2 for the bonus)")
     hidden: Hidden = Field([512, 512, 512, 512])
-    lr: float = Field(1e-4, gt=0, description="Adam")
+    lr: float = Field(1e-4, gt=0, le=1.0, description="Adam")
     adam_eps: float = Field(1e-4, gt=0)
     batch_size: int = Field(128, ge=1, le=MAX_SAMPLES)
     epochs: int = Field(
@@ -173,7 +173,7 @@ class DiscriminatorConfig(_Strict):
         None, gt=0, description="RFF: RBF bandwidth σ; None: median pairwise expert distance"
     )
     hidden: Hidden = Field([256, 256], description="neural: hidden sizes")
-    lr: float = Field(3e-4, gt=0, description="neural: Adam")
+    lr: float = Field(3e-4, gt=0, le=1.0, description="neural: Adam")
     steps_per_iter: int = Field(
         20, ge=1, le=100_000, description="neural: updates per MILO iteration"
     )
@@ -206,7 +206,7 @@ class MiloConfig(_Strict):
         0, ge=0, le=MAX_COUNT, description="BC epochs on the offline data first"
     )
     bc_batch_size: int = Field(256, ge=1, le=MAX_SAMPLES)
-    bc_lr: float = Field(1e-3, gt=0)
+    bc_lr: float = Field(1e-3, gt=0, le=1.0)
     eval_every: int = Field(
         10, ge=1, le=MAX_COUNT, description="iterations between real-env evaluations"
     )
@@ -238,7 +238,7 @@ class BCStageConfig(_Strict):
     )
     epochs: int = Field(50, ge=1, le=MAX_COUNT)
     batch_size: int = Field(256, ge=1, le=MAX_SAMPLES)
-    lr: float = Field(1e-3, gt=0, description="Adam")
+    lr: float = Field(1e-3, gt=0, le=1.0, description="Adam")
     eval_every: int = Field(
         10, ge=1, le=MAX_COUNT, description="epochs between real-env evaluations"
     )

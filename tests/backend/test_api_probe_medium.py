@@ -34,7 +34,7 @@ def post_raw(svc, body: str):
     "body",
     [
         '{"kind": "synthetic", "config": {"steps": 1e999}}',  # a bounded field (was a 500)
-        '{"kind": "train", "config": {"algo": {"name": "ppo", "actor_lr": 1e999}}}',  # unbounded
+        '{"kind": "train", "config": {"algo": {"name": "ppo", "actor_lr": 1e999}}}',  # (was unbounded)
         '{"kind": "synthetic", "config": {"lr": -1E400}}',
     ],
 )
@@ -44,6 +44,23 @@ def test_a_number_that_parses_to_infinity_is_422_naming_it(service, body):
     (err,) = r.json()["detail"]
     number = "1E400" if "1E400" in body else "1e999"
     assert err["loc"] == ["body"] and number in err["msg"] and "finite" in err["msg"]
+    assert jobs(service) == 0
+
+
+@pytest.mark.parametrize(
+    "kind,config,field",
+    [
+        ("train", {"algo": {"name": "ppo", "actor_lr": 6.9}}, "actor_lr"),
+        ("train", {"algo": {"name": "ppo", "critic_lr": 2.0}}, "critic_lr"),
+        ("train", {"algo": {"name": "amp", "disc": {"lr": 1.5}}}, "lr"),
+        ("milo", {"bc_lr": 10.0}, "bc_lr"),
+    ],
+)
+def test_a_learning_rate_above_one_is_422_naming_it(service, kind, config, field):
+    r = service.post("/api/jobs", {"kind": kind, "config": config})
+    assert r.status_code == 422, r.text
+    errs = [e for e in r.json()["detail"] if e["loc"][-1] == field]
+    assert errs and "less than or equal to 1" in errs[0]["msg"], r.json()["detail"]
     assert jobs(service) == 0
 
 
