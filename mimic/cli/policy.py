@@ -1,7 +1,9 @@
-"""`mimic policy export RUN_DIR|CHECKPOINT -o policies/NAME.pt [--episodes 16]`."""
+"""`mimic policy export RUN_DIR|CHECKPOINT -o policies/NAME.pt [--episodes 16]` and
+`mimic policy reevaluate policies/NAME.pt [--episodes 16]`."""
 
 import argparse
 import json
+from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -21,6 +23,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     e.add_argument("--seed", type=int, default=12345, help="seed of the first episode")
     e.set_defaults(func=_export)
+    r = cmds.add_parser(
+        "reevaluate", help="replace a shipped policy's sidecar evaluation with a fresh one"
+    )
+    r.add_argument("file", metavar="NAME.pt", help="a shipped policy file with its sidecar")
+    r.add_argument("--episodes", type=int, default=16, help="deterministic episodes")
+    r.add_argument("--seed", type=int, default=12345, help="seed of the first episode")
+    r.set_defaults(func=_reevaluate)
 
 
 def _export(args: argparse.Namespace) -> int:
@@ -39,12 +48,35 @@ def _export(args: argparse.Namespace) -> int:
         sidecar = export_policy(args.source, args.out, args.episodes, args.seed)
     except (FileNotFoundError, CheckpointError) as e:
         raise CommandError(str(e)) from None
-    ev = sidecar["evaluation"] or {}
-    summary = {k: round(v["mean"], 4) for k, v in ev.items() if isinstance(v, dict)}
     print(
         f"{args.out}: {sidecar['file_bytes'] / 1e6:.1f} MB, {sidecar['env']['id']}, "
         f"{sidecar['samples']} samples; sidecar {args.out[:-3]}.json"
     )
+    _print_evaluation(sidecar)
+    return 0
+
+
+def _reevaluate(args: argparse.Namespace) -> int:
+    import torch
+
+    from mimic.cli import CommandError
+    from mimic.learn.checkpoint import CheckpointError
+    from mimic.learn.shipped import reevaluate
+
+    if args.episodes < 1:
+        raise CommandError(f"--episodes must be 1 or more, got {args.episodes}")
+    torch.set_num_threads(1)
+    try:
+        sidecar = reevaluate(args.file, args.episodes, args.seed)
+    except (FileNotFoundError, CheckpointError) as e:
+        raise CommandError(str(e)) from None
+    print(f"{Path(args.file).with_suffix('.json')}: evaluation replaced")
+    _print_evaluation(sidecar)
+    return 0
+
+
+def _print_evaluation(sidecar: dict) -> None:
+    ev = sidecar["evaluation"] or {}
+    summary = {k: round(v["mean"], 4) for k, v in ev.items() if isinstance(v, dict)}
     if summary:
         print(f"evaluation over {ev['episodes']} episodes: {json.dumps(summary)}")
-    return 0

@@ -13,6 +13,8 @@
   "evaluation": {"episodes", "seed", "return", "length", "terminated", "pose_error",
   "dtw_cost": {mean, std, min, max}} or null, "config"}.
 
+`reevaluate(FILE.pt)` replaces a sidecar's evaluation with a fresh one of this build.
+
 `lineage` lists the policies a warm-started run began from, oldest first, each with its
 source, samples and wall-clock (and sha256 for a shipped file); `samples_total` and
 `wall_time_total_s` add theirs to the run's own.
@@ -90,15 +92,7 @@ def export_policy(
     }
     out.parent.mkdir(parents=True, exist_ok=True)
     save_atomic(out, lambda tmp: torch.save(doc, tmp))
-    evaluation = None
-    if eval_episodes:
-        _, policy, _ = load_policy(out)  # what a user of the file gets
-        record = evaluate_policy(
-            policy, cfg.env.id, cfg.env.kwargs.for_evaluation(), eval_episodes, eval_seed,
-            scaling=cfg.env.action_scaling,
-        )  # fmt: skip
-        evaluation = {"episodes": eval_episodes, "seed": eval_seed}
-        evaluation.update({k: v for k, v in record.items() if isinstance(v, dict)})
+    evaluation = evaluate_file(out, eval_episodes, eval_seed) if eval_episodes else None
     raw = out.read_bytes()
     lineage = state.get("lineage", [])
     policy_cfg = cfg.policy.model_dump(mode="json")
@@ -126,4 +120,39 @@ def export_policy(
         "config": cfg.model_dump(mode="json"),
     }
     write_atomic(out.with_suffix(".json"), json.dumps(sidecar, indent=2) + "\n")
+    return sidecar
+
+
+def evaluate_file(path: Path, episodes: int, seed: int) -> dict[str, Any]:
+    """The sidecar's `evaluation` of a policy file: `episodes` deterministic episodes from
+    `seed`, on the env settings the policy was trained with (as a user of the file gets)."""
+    cfg, policy, _ = load_policy(path)
+    record = evaluate_policy(
+        policy, cfg.env.id, cfg.env.kwargs.for_evaluation(), episodes, seed,
+        scaling=cfg.env.action_scaling,
+    )  # fmt: skip
+    return {
+        "episodes": episodes,
+        "seed": seed,
+        **{k: v for k, v in record.items() if isinstance(v, dict)},
+    }
+
+
+def reevaluate(path: str | os.PathLike, episodes: int = 16, seed: int = 12345) -> dict[str, Any]:
+    """Replace the `evaluation` of a shipped policy's sidecar with a fresh one (this build's
+    metrics, e.g. success rate and MPJPE for a file evaluated before they existed); the rest
+    of the sidecar stays. Refuses a sidecar that does not describe this file (sha256)."""
+    path = Path(path)
+    sidecar_path = path.with_suffix(".json")
+    if not sidecar_path.is_file():
+        raise FileNotFoundError(f"{path}: no sidecar {sidecar_path.name} beside it")
+    sidecar = json.loads(sidecar_path.read_text())
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    if sidecar.get("sha256") != digest:
+        raise CheckpointError(
+            f"{sidecar_path}: its sha256 {str(sidecar.get('sha256'))[:12]}... is not that of "
+            f"{path.name} ({digest[:12]}...): the sidecar belongs to another file"
+        )
+    sidecar["evaluation"] = evaluate_file(path, episodes, seed)
+    write_atomic(sidecar_path, json.dumps(sidecar, indent=2) + "\n")
     return sidecar

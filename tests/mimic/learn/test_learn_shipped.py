@@ -112,3 +112,27 @@ def test_an_evaluation_can_keep_the_joint_trajectory_for_the_dashboard(exported)
     assert np.asarray(traj["reference"]).shape == (5, 15, 3)
     assert 0.5 < traj["frames"][0][0][1] < 1.2  # y up: the root at hip height
     assert "trajectory" not in evaluate_policy(policy, cfg.env.id, cfg.env.kwargs, 1, seed=3)
+
+
+def test_reevaluate_replaces_only_the_evaluation_of_its_own_sidecar(exported, tmp_path, capsys):
+    _, out = exported
+    copy = tmp_path / "old.pt"
+    copy.write_bytes(out.read_bytes())
+    before = json.loads(out.with_suffix(".json").read_text())
+    old = {**before, "evaluation": {"episodes": 1, "seed": 1, "pose_error": {"mean": 9.0}}}
+    copy.with_suffix(".json").write_text(json.dumps(old))  # as written before success/MPJPE
+    assert main(["policy", "reevaluate", str(copy), "--episodes", "2", "--seed", "7"]) == 0
+    after = json.loads(copy.with_suffix(".json").read_text())
+    ev = after.pop("evaluation")
+    assert after == {k: v for k, v in old.items() if k != "evaluation"}
+    assert ev["episodes"] == 2 and ev["seed"] == 7
+    assert {"success", "mpjpe_mm", "pose_error", "dtw_cost"} <= set(ev)
+    capsys.readouterr()
+    assert main(["eval", str(copy), "--episodes", "2", "--seed", "7", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["pose_error"] == ev["pose_error"]  # the same run
+
+    other = {**before, "sha256": "0" * 64}  # a sidecar of another file: refused, unchanged
+    copy.with_suffix(".json").write_text(json.dumps(other))
+    assert main(["policy", "reevaluate", str(copy)]) == 2
+    assert "belongs to another file" in capsys.readouterr().err
+    assert json.loads(copy.with_suffix(".json").read_text()) == other
