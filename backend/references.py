@@ -150,7 +150,7 @@ def materialize(s: Session, config: Any) -> None:
                 _write(path, ckpt.data)
 
 
-# -- inputs of the offline stages (issue 10; mimic/offline/config.py STAGE_INPUTS) ----------
+# -- inputs of the offline stages (mimic/offline/config.py STAGE_INPUTS) ----------
 
 
 def _band(value: Any) -> tuple[float, float] | None:

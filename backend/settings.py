@@ -85,7 +85,7 @@ class Settings(BaseSettings):
     # where the server is the researcher's own machine and single-user.
     allow_server_paths: bool | None = None
 
-    # load and supervision (issue 11)
+    # load and supervision
     api_max_inflight: int = Field(
         16, ge=1, description="API requests served at once; more wait in the event loop"
     )

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import yaml
 
-BASE = "1f307c3"  # the batched policy forward over one env per slot (issue 17's "old" path)
+BASE = "1f307c3"  # the batched policy forward over one env per slot (the sampler before the batched env)
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = "configs/deepmimic_walk.yaml"
 PARTS = ("env", "forward", "bookkeeping", "update", "other", "idle")

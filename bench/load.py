@@ -18,8 +18,8 @@ Per mode (embedded: SQLite + filesystem transport; Redis + PostgreSQL), one burs
 while a probe asks `/api/health` every 0.25 s throughout. Prints the status codes
 ("timeout" = no answer within --timeout s), p50/p99/max latency per burst, the health
 probe's p50/max, and the load average; the last line is one JSON object.
-Goal (issue 11): 200 concurrent reads with 0 errors and p99 < 2 s; every submit answered and
-stored exactly once; /api/health within 1 s throughout. Issue 16: neither slow bodies nor open
+Goal: 200 concurrent reads with 0 errors and p99 < 2 s; every submit answered and
+stored exactly once; /api/health within 1 s throughout. And: neither slow bodies nor open
 streams nor a crowd of readiness probes (300 made a read 14x slower) slow the reads down.
 Run: .venv/bin/python bench/load.py [--reads 50,100,200] [--submits 50] [--uploads 10]
      [--slow-bodies 32] [--streams 200] [--ready-probes 300] [--ready-every 1];

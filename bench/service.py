@@ -8,7 +8,7 @@ Prints, per mode, from one run on one machine:
 3. a 1 M-point series read at 1,000 points (GET /api/jobs/ID/metrics), against reading
    all its rows (what a client-side downsampler would have to fetch);
 4. SSE delivery latency: a metric row committed -> its event parsed by a streaming client.
-Targets (issue 5): dispatch p50 < 100 ms on Redis; ingest >= 50,000 points/s on PostgreSQL
+Targets: dispatch p50 < 100 ms on Redis; ingest >= 50,000 points/s on PostgreSQL
 (MLflow's batched logging: 1,000 metrics in 0.13 s = 7,700/s); 1 M-point query < 200 ms;
 SSE < 500 ms. Run: .venv/bin/python bench/service.py [--jobs 30] [--points 1000000]
 """

@@ -1,4 +1,4 @@
-"""A 1,000-trial sweep created and its first trials queued (issue 20: under 1 s).
+"""A 1,000-trial sweep created and its first trials queued (goal: under 1 s).
 
 Prints, on embedded (SQLite + filesystem transport) and, with --pg, PostgreSQL + Redis:
 1. POST /api/sweeps of a 1,000-trial random sweep over three fields × 3 seeds with

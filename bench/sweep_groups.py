@@ -1,4 +1,4 @@
-"""A group of 20 seeds × 100 k points each drawn in the browser (issue 20: under 1 s).
+"""A group of 20 seeds × 100 k points each drawn in the browser (goal: under 1 s).
 
 A sweep of one point and 20 seeds, each trial's job holding N (default 100,000) `loss`
 points (written as a worker's ingest writes them); Debian's Chromium (via Playwright) opens

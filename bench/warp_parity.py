@@ -1,6 +1,6 @@
 """MuJoCo Warp against MuJoCo's C engine on the humanoid env's model, on Warp's CPU device.
 
-The GPU path's physics (issue 21) checked without a GPU: N worlds start from the same
+The GPU path's physics checked without a GPU: N worlds start from the same
 reference-state starts of mimic/HumanoidImitate-v0 (walk, RSI) and take the same actions
 (the reference's PD targets, mimic/envs/pd_tracking.py, plus noise), 8 physics steps per
 control step, in MJWarp (`mujoco_warp.step` over all worlds) and in MuJoCo C (`mj_step` per

@@ -1,4 +1,4 @@
-# Offline imitation, the thesis' spinkick study at the walk study's sizes (issue 10): the
+# Offline imitation, the thesis' spinkick study at the walk study's sizes: the
 # thesis' motion and its 10 s horizon, everything else as configs/offline_walk_study.yaml so it
 # runs on 2 cores in well under an hour (configs/offline_spinkick_study.yaml has the thesis'
 # sizes: 1 M transitions, 4 × 512 units for 500 epochs, 300 MILO iterations of 20 k samples).

@@ -1,4 +1,4 @@
-# Offline imitation, small walk study (issue 10): BC on D1/D2/D3-like datasets against MILO
+# Offline imitation, small walk study: BC on D1/D2/D3-like datasets against MILO
 # with the RFF and the neural discriminator, all on 2 cores in about 30 minutes (quiet machine).
 # Behaviour policies, from poor to the best there is: the checkpoints of a short DeepMimic walk
 # run and of a run that continues the shipped walk controller, made first with

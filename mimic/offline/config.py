@@ -162,7 +162,10 @@ class ExpertSetConfig(_Strict):
     horizon: float | None = Field(None, gt=0, description="seconds; None: the dataset's horizon")
 
 
-class DiscriminatorConfig(_Strict):
+class CostDiscriminatorConfig(_Strict):
+    """MILO's cost term f (docs/offline/README.md §5); the online learners' classifier is
+    mimic.learn.config.DiscriminatorConfig."""
+
     kind: Literal["rff", "neural"] = Field(
         "rff",
         description="rff: closed-form MMD witness on random Fourier features (eq. 4.4-4.6); "
@@ -187,7 +190,7 @@ class MiloConfig(_Strict):
     dataset: str = Field(description="behaviour dataset (.pt / Minari dir / job:ID)")
     dynamics: str = Field(description="dynamics ensemble (.pt / job:ID)")
     expert: ExpertSetConfig = Field(default_factory=ExpertSetConfig)
-    discriminator: DiscriminatorConfig = Field(default_factory=DiscriminatorConfig)
+    discriminator: CostDiscriminatorConfig = Field(default_factory=CostDiscriminatorConfig)
     penalty: float = Field(
         0.1, ge=0, le=1, description="λ of c = (1 − λ)·f + λ·b/b̄ (eq. 4.5; b̄: b's data mean)"
     )

@@ -1,4 +1,4 @@
-"""The API over a real socket under concurrent requests (issue 11), in both modes: a burst
+"""The API over a real socket under concurrent requests, in both modes: a burst
 of reads and submits at once is answered in full, each submit stored exactly once, same-name
 races end in one 201 and 409s, and liveness answers while the burst is in flight. (The
 200-concurrency sweep with timings is bench/load.py.)"""

@@ -1,4 +1,4 @@
-"""Hostile input (issue 11): every one is a 4xx naming the problem and stores nothing."""
+"""Hostile input: every one is a 4xx naming the problem and stores nothing."""
 
 import json
 import time

@@ -1,4 +1,4 @@
-"""Idempotency-Key on submit (issue 11): a client that timed out repeats its submit with the
+"""Idempotency-Key on submit: a client that timed out repeats its submit with the
 same key and gets the first job back (200), stored and queued once."""
 
 from sqlalchemy import func, select

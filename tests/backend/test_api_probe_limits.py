@@ -1,4 +1,4 @@
-"""Submit-time bounds of issue 16's items 7 and 8: a train job asking for more env worker
+"""Submit-time bounds on what one job may ask for: a train job asking for more env worker
 processes than the (embedded) worker's cores is 422 at the field, and the offline stages
 whose sizes alone cannot fit the job memory limit are 422 at the field that sets the most.
 Nothing is stored for any of them."""

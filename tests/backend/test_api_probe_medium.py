@@ -1,4 +1,4 @@
-"""The adversarial probe's medium cases (issue 16) that one request shows: each is a 4xx that
+"""The adversarial probe's medium cases that one request shows: each is a 4xx that
 names the field and stores nothing, lists leave configs out, and a checkpoint download is
 streamed."""
 

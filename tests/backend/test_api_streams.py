@@ -1,4 +1,4 @@
-"""Live streams (issue 16, probe items 5 and 9) against a real server (uvicorn on 127.0.0.1)
+"""Live streams against a real server (uvicorn on 127.0.0.1)
 and database: the streams of a job share one poll, a token holds a bounded number of them,
 and a revoked token's streams are closed by the server while their job runs on. Metric rows
 are written as the worker writes them (backend.metricstore)."""

@@ -1,4 +1,4 @@
-"""The `mimiclab` command against hostile input (issue 16): a token's name cannot drive the
+"""The `mimiclab` command against hostile input: a token's name cannot drive the
 terminal of whoever lists the tokens, and a job file's aliases cannot expand it without bound."""
 
 from backend.auth import create_token

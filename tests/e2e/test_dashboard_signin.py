@@ -1,5 +1,5 @@
-"""The sign-in link `mimiclab serve` prints, opened in a real Chromium with a profile on disk
-(issue 16, item 4): the dashboard signs in, and once the browser has closed and flushed its
+"""The sign-in link `mimiclab serve` prints, opened in a real Chromium with a profile on disk:
+the dashboard signs in, and once the browser has closed and flushed its
 files, no token is in its history, favicon or session files; only the code is, and it is spent.
 A `#token=` link leaves the token in History, Favicons, Sessions/* and ukm_db (observed), so
 this test fails on a tree whose link carries the token."""

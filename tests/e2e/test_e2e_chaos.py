@@ -1,4 +1,4 @@
-"""Faults with real processes (issue 11): `mimiclab serve` stopped by SIGTERM or SIGKILL
+"""Faults with real processes: `mimiclab serve` stopped by SIGTERM or SIGKILL
 mid-run and started again, its worker killed with -9, PostgreSQL restarted mid-job. No job
 fails: each resumes from its checkpoint, succeeds, and has every metric step exactly once;
 nothing of a stopped service stays behind; readiness is false while the worker is gone."""

@@ -1,4 +1,4 @@
-"""Jobs that ask for CUDA go to the gpu queue (issue 21): a CPU worker never takes them, a
+"""Jobs that ask for CUDA go to the gpu queue: a CPU worker never takes them, a
 worker started for the gpu queue does. This machine has no GPU, so that run then fails,
 saying so: the routing is what is tested, on real Redis, PostgreSQL and worker processes."""
 

@@ -1,4 +1,4 @@
-"""The adversarial probe's three high cases (issue 16), reproduced against real servers: slow
+"""The adversarial probe's three high cases, reproduced against real servers: slow
 bodies lock nobody out, a fresh database never takes over an old run, and a diverged run's
 result neither wedges the worker nor keeps the next job waiting."""
 

@@ -1,4 +1,4 @@
-"""Probe item 14 (issue 16), against `mimiclab serve`: the home refusing writes for a few
+"""Against `mimiclab serve`: the home refusing writes for a few
 seconds (made immutable, as the probe did) costs a job one attempt, with the reason in its
 events, not the job; and `/api/ready` says the home is not writable while it is not."""
 

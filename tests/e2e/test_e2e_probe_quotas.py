@@ -1,4 +1,4 @@
-"""Probe item 6 (issue 16), against `mimiclab serve`: a job that floods its run directory or
+"""Against `mimiclab serve`: a job that floods its run directory or
 the database fails naming the quota it passed, and a cancel lands at once while the
 supervisor has a flood of checkpoints to store."""
 

@@ -1,4 +1,4 @@
-"""The probe's live-stream cases (issue 16, items 5 and 9) against `mimiclab serve` with its
+"""The service probe's live-stream cases against `mimiclab serve` with its
 worker and a running job: a token holds a bounded number of streams, and `mimiclab token
 revoke` closes the token's open streams while the job runs on."""
 

@@ -1,5 +1,5 @@
 """The supervisor's database retries: an unreachable database is waited for; a value the
-database refuses is not (retrying cannot cure it: issue 16's wedged worker)."""
+database refuses is not (retrying cannot cure it: one diverged run wedged the worker)."""
 
 import math
 

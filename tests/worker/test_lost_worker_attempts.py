@@ -1,4 +1,4 @@
-"""A job whose worker died (probe item 17, issue 16) is re-queued only while it has attempts
+"""A job whose worker died is re-queued only while it has attempts
 left, as a job whose heartbeat went stale is: max_attempts holds however the run was lost."""
 
 import socket

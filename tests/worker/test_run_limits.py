@@ -1,7 +1,7 @@
 """A run's memory (run_memory_limit_mb): each process is capped by RLIMIT_DATA (an allocation
 past it fails inside the run), renders included, and the processes of a run together are
-measured against it, so many processes under the cap each cannot hold more than it
-(issue 16, item 7). Real processes throughout."""
+measured against it, so many processes under the cap each cannot hold more than it.
+Real processes throughout."""
 
 import os
 import signal
