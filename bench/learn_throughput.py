@@ -34,7 +34,7 @@ from pathlib import Path
 
 import yaml
 
-BASE = "1f307c3"  # the batched policy forward over one env per slot (the sampler before the batched env)
+BASE = "1f307c3"  # the sampler before the batched env: a batched forward over one env per slot
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = "configs/deepmimic_walk.yaml"
 PARTS = ("env", "forward", "bookkeeping", "update", "other", "idle")
@@ -59,9 +59,9 @@ def child(config: Path, iterations: int) -> None:
     import gymnasium as gym
 
     import mimic.learn.env_slots as slots
-    from mimic.jobs.rundir import RunDir
     from mimic.learn.config import TrainConfig
     from mimic.learn.train import Trainer
+    from mimic.runs.rundir import RunDir
 
     spent = dict.fromkeys(("env", "forward", "collect", "update"), 0.0)
 

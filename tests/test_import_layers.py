@@ -3,7 +3,10 @@
 Read from the source with `ast`, every import counted, including ones inside functions (a lazy
 import is still a dependency): mimic/ imports neither backend/ nor worker/ nor the service's
 libraries; backend/ never imports worker/ nor the simulator and learners; and no two modules
-of backend/, worker/ or mimic/offline/ import each other in a circle.
+of backend/, worker/ or mimic/offline/ import each other in a circle. Inside mimic/, the job
+adapters (mimic/jobs, with the sweeps and the CLI above them) are the top floor: nothing below
+imports them, and mimic/runs, the ground floor every run stands on, imports no other package
+of the engine.
 """
 
 import ast
@@ -71,6 +74,29 @@ def test_package_imports_nothing_above_its_layer(package):
             top = name.split(".")[0]
             if top in FORBIDDEN[package]:
                 offenders.append(f"{path.relative_to(ROOT)}:{line} imports {name}")
+    assert not offenders, "\n".join(offenders)
+
+
+ENGINE_TOP = ("mimic.jobs", "mimic.sweeps", "mimic.cli")
+GROUND_FLOOR_MAY_IMPORT = ("mimic.runs", "mimic.atomic")
+
+
+def _within(name: str, packages: tuple[str, ...]) -> bool:
+    return any(name == p or name.startswith(p + ".") for p in packages)
+
+
+def test_engine_floors_jobs_on_top_runs_at_the_bottom():
+    offenders = []
+    for path in sources("mimic"):
+        module = module_name(path)
+        for line, name in imports_of(path):
+            if not name.startswith("mimic.") or name == "mimic":
+                continue
+            below_top = not _within(module, ENGINE_TOP)
+            if below_top and _within(name, ENGINE_TOP):
+                offenders.append(f"{path.relative_to(ROOT)}:{line} imports {name} (top floor)")
+            if _within(module, ("mimic.runs",)) and not _within(name, GROUND_FLOOR_MAY_IMPORT):
+                offenders.append(f"{path.relative_to(ROOT)}:{line} imports {name} (ground floor)")
     assert not offenders, "\n".join(offenders)
 
 

@@ -25,7 +25,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from worker.ingest import checkpoint_step
+from mimic.runs.rundir import RunDir
 from worker.processes import kill_group, run_preexec
 
 CLIP_NAME = re.compile(r"^eval_(\d+)$")
@@ -69,20 +69,16 @@ class EvalClips:
     ):
         """`stored`: clip names the job already has in the database (earlier attempts);
         `memory_limit_mb`: each render's RLIMIT_DATA (0: none)."""
-        self.run_dir, self.command = run_dir, command
+        self.run_dir, self.command = RunDir(run_dir), command
         self.preexec = run_preexec(memory_limit_mb)
         self.seconds, self.timeout_s, self.cadence = seconds, timeout_s, cadence
-        names = stored | {p.stem for p in (run_dir / "clips").glob("eval_*.mp4")}
+        names = stored | {p.stem for p in self.run_dir.clips.glob("eval_*.mp4")}
         self.rendered = {int(m.group(1)) for n in names if (m := CLIP_NAME.match(n))}
         self.seen: set[int] = set(self.rendered)  # checkpoint steps looked at so far
         self.last_step = max(self.rendered, default=-1)
         self.last_digest: str | None = None
         self.proc: subprocess.Popen | None = None
         self.started = float("-inf")
-
-    def _checkpoints(self) -> list[tuple[int, Path]]:
-        found = [(checkpoint_step(p.name), p) for p in (self.run_dir / "checkpoints").glob("*")]
-        return sorted((s, p) for s, p in found if s is not None)
 
     def busy(self) -> bool:
         if self.proc is None:
@@ -97,7 +93,7 @@ class EvalClips:
         and this is its last checkpoint); True while a render runs."""
         if self.busy():
             return True
-        found = self._checkpoints()
+        found = self.run_dir.checkpoint_files()
         self.seen.update(s for s, _ in found)
         if not found or found[-1][0] in self.rendered:
             return False
@@ -119,11 +115,10 @@ class EvalClips:
         return True
 
     def _start(self, step: int, path: Path) -> None:
-        video = self.run_dir / "clips" / f"eval_{step:08d}.mp4"
-        video.parent.mkdir(parents=True, exist_ok=True)
+        video = self.run_dir.writable(self.run_dir.clip_file(f"eval_{step:08d}"))
         args = [*self.command, "eval", str(path), "--episodes", "1", "--video", str(video)]
         args += ["--video-seconds", str(self.seconds)]
-        with (self.run_dir / "eval_clips.log").open("ab") as log:
+        with self.run_dir.eval_clips_log.open("ab") as log:
             self.proc = subprocess.Popen(
                 args,
                 stdin=subprocess.DEVNULL,

@@ -14,7 +14,6 @@ import hashlib
 import json
 import math
 import os
-import re
 import time
 from pathlib import Path
 from typing import Any
@@ -25,15 +24,10 @@ from backend.db import Database
 from backend.metricstore import insert_metrics
 from backend.models import Checkpoint, Clip, Job, Metric
 from backend.retention import Retention, eval_value, prune
+from mimic.runs.rundir import RunDir, checkpoint_step
 from worker.mp4 import is_complete_mp4
 
-CHECKPOINT_NAME = re.compile(r"^ckpt_(\d+)\.pt$")
 METRICS_CHUNK = 1 << 20  # bytes of metrics.jsonl read by one look
-
-
-def checkpoint_step(filename: str) -> int | None:
-    m = CHECKPOINT_NAME.match(filename)
-    return int(m.group(1)) if m else None
 
 
 def metric_rows(job_id: int, row: dict[str, Any]) -> list[dict[str, Any]]:
@@ -71,7 +65,7 @@ class RunIngest:
         """`retention`: which checkpoints the database keeps (None: all of them); `eval_key`:
         the number of a checkpoint's evaluation record that ranks it; `max_rows`: metric rows
         the job may store over all its attempts (0: no cap)."""
-        self.db, self.job_id, self.run_dir = db, job_id, run_dir
+        self.db, self.job_id, self.run_dir = db, job_id, RunDir(run_dir)
         self.retention, self.eval_key, self.max_rows = retention, eval_key, max_rows
         self.rows_refused = False  # the run logged rows past max_rows
         self._offset = 0
@@ -123,7 +117,7 @@ class RunIngest:
 
     def _metrics_chunk(self) -> bool:
         """Store one chunk of new rows; whether more of the log is left to read."""
-        path = self.run_dir / "metrics.jsonl"
+        path = self.run_dir.metrics_file
         try:
             st = path.stat()
         except FileNotFoundError:
@@ -158,7 +152,7 @@ class RunIngest:
     def checkpoints(self, deadline: float | None = None, newest: int | None = None) -> bool:
         """Store new checkpoints, oldest first, until the deadline; whether all are stored.
         `newest`: only the newest N of them (a stopped run's backlog; the rest never are)."""
-        folder = self.run_dir / "checkpoints"
+        folder = self.run_dir.checkpoints
         if not folder.is_dir():
             return True
         changed, done = self._score(), True
@@ -212,7 +206,7 @@ class RunIngest:
         final record (written after the last checkpoint) when it is of that step."""
         for name in (f"iter_{step:08d}", "final"):
             try:
-                record = json.loads((self.run_dir / "eval" / f"{name}.json").read_text())
+                record = json.loads(self.run_dir.eval_file(name).read_text())
             except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
                 continue
             if isinstance(record, dict) and record.get("iteration") == step:
@@ -238,7 +232,7 @@ class RunIngest:
 
     # -- clips ---------------------------------------------------------------------------
     def clips(self, final: bool = False) -> None:
-        folder = self.run_dir / "clips"
+        folder = self.run_dir.clips
         if not folder.is_dir():
             return
         for path in sorted(folder.glob("*.mp4")):
@@ -274,7 +268,7 @@ def read_progress(run_dir: Path) -> dict[str, Any] | None:
     that binds, e.g. "iterations", "s", "samples"); None unless done and total are finite
     numbers."""
     try:
-        doc = json.loads((run_dir / "progress.json").read_text())
+        doc = json.loads(RunDir(run_dir).progress_file.read_text())
     except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
         return None
     if not isinstance(doc, dict):
@@ -305,7 +299,7 @@ def read_result(run_dir: Path) -> dict[str, Any] | None:
     """result.json as the run wrote it, made storable: non-finite numbers become null and
     are listed under "non_finite" (a diverged run's NaN loss, say)."""
     try:
-        doc = json.loads((run_dir / "result.json").read_text())
+        doc = json.loads(RunDir(run_dir).result_file.read_text())
     except (FileNotFoundError, json.JSONDecodeError, UnicodeDecodeError):
         return None
     if not isinstance(doc, dict):

@@ -19,7 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from backend.settings import Settings
-from worker.ingest import RunIngest, checkpoint_step
+from mimic.runs.rundir import RunDir, checkpoint_step
+from worker.ingest import RunIngest
 
 DIR_SCAN_S = 1.0
 RATE_WINDOW_S = 60.0
@@ -92,7 +93,7 @@ class RunQuotas:
 
     def _checkpoint_names(self) -> list[str]:
         try:
-            names = os.listdir(self.run_dir / "checkpoints")
+            names = os.listdir(RunDir(self.run_dir).checkpoints)
         except OSError:
             return []
         return [n for n in names if checkpoint_step(n) is not None]

@@ -33,11 +33,10 @@ from backend.queue import JobQueue, queue_kinds
 from backend.retention import Retention
 from backend.settings import Settings, unwritable
 from mimic.atomic import write_atomic
-from mimic.jobs import RunDir
-from mimic.jobs.context import EXIT_BAD_CONFIG, EXIT_OK, EXIT_STOPPED, EXIT_UNWRITABLE
-from mimic.jobs.rundir import ForeignRunDir
+from mimic.runs.context import EXIT_BAD_CONFIG, EXIT_OK, EXIT_STOPPED, EXIT_UNWRITABLE
+from mimic.runs.rundir import ForeignRunDir, RunDir, checkpoint_step
 from worker.evalclips import ClipCadence, EvalClips
-from worker.ingest import RunIngest, checkpoint_step, log_tail, read_progress, read_result
+from worker.ingest import RunIngest, log_tail, read_progress, read_result
 from worker.processes import is_run_of, kill_group, mimic_command, run_preexec
 from worker.quotas import RunQuotas
 
@@ -174,7 +173,7 @@ class Supervisor:
                 stored=ingest.clip_names,
                 memory_limit_mb=self.settings.run_memory_limit_mb,
             )
-        log_path = run_dir / "log.txt"
+        log_path = RunDir(run_dir).log_file
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         try:
             log_file = log_path.open("ab")
@@ -308,13 +307,13 @@ class Supervisor:
             self._publish(job_id)
             return "queued"
         elif rc == EXIT_UNWRITABLE:
-            return self._unwritable(job_id, run_dir, log_tail(run_dir / "log.txt", 1))
+            return self._unwritable(job_id, run_dir, log_tail(RunDir(run_dir).log_file, 1))
         elif rc == EXIT_BAD_CONFIG:
-            tail = log_tail(run_dir / "log.txt", 5)
+            tail = log_tail(RunDir(run_dir).log_file, 5)
             state, error, msg = FAILED, f"configuration rejected: {tail}", ""
         else:
             why = f"killed by signal {-rc}" if rc < 0 else f"exit status {rc}"
-            state, error, msg = FAILED, f"{why}\n{log_tail(run_dir / 'log.txt')}", ""
+            state, error, msg = FAILED, f"{why}\n{log_tail(RunDir(run_dir).log_file)}", ""
         with self.db.session() as s:
             lifecycle.finish(
                 s,

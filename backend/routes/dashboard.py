@@ -23,6 +23,7 @@ from backend.metricstore import ROLLUP_WIDTHS
 from backend.models import Job, Metric, MetricRollup
 from backend.routes.jobs import job_out
 from backend.schemas import INT32_MAX, JobState, JobSummary, Progress, RowId, Text
+from mimic.runs.rundir import RunDir
 
 router = APIRouter(tags=["dashboard"])
 
@@ -178,7 +179,7 @@ def job_eval_record(
 ) -> dict[str, Any]:
     """One evaluation record as the run wrote it (a report draws its tables, histograms and
     curves from it)."""
-    path = settings.run_dir(job_or_404(s, job_id)) / "eval" / f"{name}.json"
+    path = RunDir(settings.run_dir(job_or_404(s, job_id))).eval_file(name)
     if not path.is_file():
         raise HTTPException(404, f"job {job_id} has no evaluation record {name!r}")
     if path.stat().st_size > MAX_RECORD_BYTES:
@@ -193,7 +194,7 @@ def job_eval_record(
 def job_evals(job_id: RowId, s: DbSession, settings: AppSettings) -> list[EvalRecord]:
     """The run's evaluation records (eval/<name>.json: mean of return, length, DTW cost, pose
     error...) in training order, where this API shares the workers' disk (as for the log)."""
-    folder = settings.run_dir(job_or_404(s, job_id)) / "eval"
+    folder = RunDir(settings.run_dir(job_or_404(s, job_id))).evals
     out = []
     for path in sorted(folder.glob("*.json")) if folder.is_dir() else []:
         try:

@@ -33,6 +33,7 @@ from backend.schemas import (
 from backend.settings import Settings
 from mimic.jobs import job_kinds
 from mimic.jobs.runner import host_misfit
+from mimic.runs.rundir import RunDir
 
 router = APIRouter(tags=["jobs"])
 
@@ -323,7 +324,7 @@ def clone_job(
 )
 def job_log(job_id: RowId, s: DbSession, settings: AppSettings) -> Response:
     """The run's console output (the last 64 KiB), where this API shares the workers' disk."""
-    path = settings.run_dir(job_or_404(s, job_id)) / "log.txt"
+    path = RunDir(settings.run_dir(job_or_404(s, job_id))).log_file
     if not path.exists():
         return Response("", media_type="text/plain")
     with path.open("rb") as f:

@@ -33,8 +33,8 @@ def _load(source: str):
     from pathlib import Path
 
     from mimic.cli import CommandError
-    from mimic.jobs.rundir import RunDir
     from mimic.offline.dataset import load_dataset
+    from mimic.runs.rundir import RunDir
 
     path = Path(source)
     if path.is_dir() and (path / "checkpoints").is_dir():  # a dataset run directory
@@ -51,9 +51,9 @@ def _load(source: str):
 def _evaluate(args: argparse.Namespace) -> int:
     """Writes RUN/eval/behaviour.json: the evaluation record of every checkpoint."""
     from mimic.cli import CommandError
-    from mimic.jobs.rundir import RunDir
     from mimic.learn.evaluate import write_eval_record
     from mimic.offline.dataset import evaluate_checkpoints
+    from mimic.runs.rundir import RunDir
 
     if args.episodes < 1:
         raise CommandError(f"--episodes must be at least 1, got {args.episodes}")

@@ -21,7 +21,7 @@ def _study(args: argparse.Namespace) -> int:
     from mimic.cli import CommandError
     from mimic.cli.train import load_config_file
     from mimic.errors import ConfigError
-    from mimic.offline.study import run_study
+    from mimic.jobs.study import run_study
 
     doc = load_config_file(args.config)
     try:

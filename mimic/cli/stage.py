@@ -21,8 +21,8 @@ def run_stage(kind: str, args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from mimic.cli.train import prepare_run
-    from mimic.jobs.context import EXIT_OK, EXIT_STOPPED
     from mimic.jobs.runner import run_job
+    from mimic.runs.context import EXIT_OK, EXIT_STOPPED
 
     run_dir, _ = prepare_run(kind, args)
     bar = tqdm(unit="step", file=sys.stderr, disable=args.quiet)

@@ -69,7 +69,7 @@ def prepare_run(kind: str, args: argparse.Namespace):
 
     from mimic.cli import CommandError
     from mimic.jobs.kinds import get_kind
-    from mimic.jobs.rundir import RunDir
+    from mimic.runs.rundir import RunDir
 
     if bool(args.out) == bool(args.resume):
         raise CommandError("give exactly one of --out DIR (new run) or --resume DIR")
@@ -107,8 +107,8 @@ def run_training(cfg, run_dir, quiet: bool = False) -> int:
     """Run the prepared run directory through the job runner, with a progress bar."""
     from tqdm import tqdm
 
-    from mimic.jobs.context import EXIT_OK, EXIT_STOPPED
     from mimic.jobs.runner import run_job
+    from mimic.runs.context import EXIT_OK, EXIT_STOPPED
 
     bar = tqdm(file=sys.stderr, disable=quiet)
 

@@ -65,25 +65,25 @@ _KINDS = [
         "dataset",
         "Behaviour dataset from training checkpoints (per-checkpoint DTW statistics, Minari)",
         DatasetConfig,
-        "mimic.offline.stages:run_dataset",
+        "mimic.jobs.offline:run_dataset",
     ),
     JobKind(
         "dynamics",
         "Fit a dynamics ensemble (DenseNet MLPs predicting the state change) on a dataset",
         DynamicsConfig,
-        "mimic.offline.stages:run_dynamics",
+        "mimic.jobs.offline:run_dynamics",
     ),
     JobKind(
         "milo",
         "MILO: NPG/TRPO inside the learned model against an (s, s') discriminator + bonus",
         MiloConfig,
-        "mimic.offline.stages:run_milo_job",
+        "mimic.jobs.offline:run_milo_job",
     ),
     JobKind(
         "bc",
         "Behaviour cloning on a behaviour dataset, evaluated in the real env",
         BCStageConfig,
-        "mimic.offline.stages:run_bc_job",
+        "mimic.jobs.offline:run_bc_job",
     ),
 ]
 

@@ -3,8 +3,8 @@
 from typing import Any
 
 from mimic.errors import ConfigError
-from mimic.jobs.context import JobContext, JobStopped
 from mimic.learn.config import EvaluateConfig, TrainConfig
+from mimic.runs.context import JobContext, JobStopped
 
 
 def run_train(config: TrainConfig, ctx: JobContext) -> dict[str, Any]:
@@ -28,7 +28,7 @@ def run_evaluate(config: EvaluateConfig, ctx: JobContext) -> dict[str, Any]:
         cfg, policy, path = load_policy(config.source)
     except (CheckpointError, FileNotFoundError) as e:
         raise ConfigError("source", str(e)) from None
-    video = ctx.run_dir.clips / f"{config.name}.mp4" if config.video else None
+    video = ctx.run_dir.writable(ctx.run_dir.clip_file(config.name)) if config.video else None
     ctx.progress(0, config.episodes, "episodes")
     record = evaluate_policy(
         policy,

@@ -45,7 +45,7 @@ def run(config: PlayConfig, ctx) -> dict:
         policy,
         cfg.env.id,
         cfg.env.kwargs.for_evaluation(),
-        ctx.run_dir.clips / f"{config.name}.mp4",
+        ctx.run_dir.writable(ctx.run_dir.clip_file(config.name)),
         config.seconds,
         config.seed,
         cfg.env.action_scaling,

@@ -37,7 +37,7 @@ def run(config: RenderConfig, ctx) -> dict:
         shadows=config.shadows,
         reflections=config.reflections,
     )
-    clip = ctx.run_dir.clips / f"{motion.name}.mp4"
+    clip = ctx.run_dir.writable(ctx.run_dir.clip_file(motion.name))
     return render_motion(
         motion,
         clip,

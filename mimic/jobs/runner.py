@@ -17,7 +17,8 @@ from pathlib import Path
 from pydantic import ValidationError
 
 from mimic.errors import ConfigError
-from mimic.jobs.context import (
+from mimic.jobs.kinds import get_kind
+from mimic.runs.context import (
     EXIT_BAD_CONFIG,
     EXIT_OK,
     EXIT_STOPPED,
@@ -25,8 +26,7 @@ from mimic.jobs.context import (
     JobContext,
     JobStopped,
 )
-from mimic.jobs.kinds import get_kind
-from mimic.jobs.rundir import RunDir
+from mimic.runs.rundir import RunDir
 
 REFUSED_WRITE = {errno.EPERM, errno.EACCES, errno.EROFS, errno.ENOSPC, errno.EDQUOT}
 

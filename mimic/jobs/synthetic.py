@@ -68,7 +68,7 @@ def _sgd_step(
 def run(config: SyntheticConfig, ctx) -> dict:
     import torch
 
-    from mimic.jobs.context import JobStopped
+    from mimic.runs.context import JobStopped
 
     run_dir = ctx.run_dir
     run_dir.path.mkdir(parents=True, exist_ok=True)

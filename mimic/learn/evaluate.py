@@ -23,10 +23,10 @@ import torch
 
 from mimic.atomic import write_atomic
 from mimic.eval.tracking import frame_error, tracking_metrics
-from mimic.jobs.rundir import RunDir
 from mimic.learn.env_factory import ActionScaling, make_env
 from mimic.learn.networks import GaussianPolicy
 from mimic.learn.rollout import EPISODE_METRICS
+from mimic.runs.rundir import RunDir
 
 
 def _summary(values: list[float]) -> dict[str, float]:
@@ -187,6 +187,6 @@ def _write_frame(writer, env, path):
 
 
 def write_eval_record(run_dir: RunDir, name: str, record: dict[str, Any]) -> Path:
-    path = run_dir.evals / f"{name}.json"
+    path = run_dir.writable(run_dir.eval_file(name))
     write_atomic(path, json.dumps(record, indent=2))
     return path

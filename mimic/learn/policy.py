@@ -194,7 +194,7 @@ def _read_policy_file(path: Path):
 
 def resolve_source(source: str | os.PathLike) -> Path:
     """A run directory (its latest checkpoint) or a file."""
-    from mimic.jobs.rundir import RunDir
+    from mimic.runs.rundir import RunDir
 
     path = Path(source)
     if path.is_dir():

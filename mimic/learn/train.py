@@ -21,7 +21,6 @@ from typing import Any
 import numpy as np
 import torch
 
-from mimic.jobs.rundir import RunDir
 from mimic.learn.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from mimic.learn.config import STORED_CONFIG, TrainConfig
 from mimic.learn.evaluate import evaluate_policy, write_eval_record
@@ -30,6 +29,7 @@ from mimic.learn.networks import ValueFunction
 from mimic.learn.policy import read_policy, spec_for_run
 from mimic.learn.rollout import Sampler
 from mimic.learn.start_weights import StartWeights
+from mimic.runs.rundir import RunDir
 
 
 def resolve_device(name: str) -> torch.device:
@@ -143,7 +143,7 @@ class Trainer:
         self.run_dir.mark_latest(path)
         keep = self.cfg.keep_checkpoints
         if keep:  # AMP's replay buffers make each file ~180 MB
-            for old in sorted(self.run_dir.checkpoints.glob("ckpt_*.pt"))[:-keep]:
+            for _, old in self.run_dir.checkpoint_files()[:-keep]:
                 old.unlink()
         return path
 

@@ -13,13 +13,13 @@ from typing import Any
 import numpy as np
 import torch
 
-from mimic.jobs.rundir import RunDir
 from mimic.learn.bc import gaussian_nll
 from mimic.learn.checkpoint import load_checkpoint, save_checkpoint
 from mimic.learn.config import BCConfig, ExpertConfig, TrainConfig
 from mimic.offline.config import BCStageConfig
 from mimic.offline.dataset import load_dataset
 from mimic.offline.milo import build_policy, to_policy_units
+from mimic.runs.rundir import RunDir
 
 
 def train_config_of(cfg: BCStageConfig, env_spec: dict[str, Any]) -> TrainConfig:
@@ -38,8 +38,8 @@ def run_bc(
     should_stop: Callable[[], bool] = lambda: False,
     on_step: Callable[[int, dict[str, float]], None] | None = None,
 ) -> dict[str, Any]:
-    from mimic.jobs.context import JobStopped
     from mimic.learn.evaluate import evaluate_policy
+    from mimic.runs.context import JobStopped
 
     run_dir.path.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(cfg.torch_threads)

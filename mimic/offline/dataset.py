@@ -15,11 +15,11 @@ from typing import Any
 import numpy as np
 import torch
 
-from mimic.jobs.rundir import RunDir
 from mimic.learn.env_factory import ActionScaling, make_env
 from mimic.offline.config import DatasetConfig
 from mimic.offline.episodes import Episode, OfflineDataset
 from mimic.offline.minari_io import read_minari
+from mimic.runs.rundir import RunDir
 
 
 def load_dataset(path: str | Path) -> OfflineDataset:
@@ -39,7 +39,7 @@ def behaviour_checkpoints(source: str | list[str]) -> list[Path]:
     if path.is_file():
         return [path]
     if path.is_dir():
-        paths = sorted(RunDir(path).checkpoints.glob("ckpt_*.pt"))
+        paths = [p for _, p in RunDir(path).checkpoint_files()]
         if not paths:
             raise ValueError(f"behaviour: {path} holds no checkpoints/ckpt_*.pt")
         return paths
@@ -108,8 +108,8 @@ def build_dataset(
     log: Callable[[int, dict[str, float]], None] = lambda *_: None,
 ) -> tuple[OfflineDataset, list[dict[str, Any]]]:
     """The dataset, and one record per checkpoint (kept or not) with its statistics."""
-    from mimic.jobs.context import JobStopped
     from mimic.learn.policy import load_policy
+    from mimic.runs.context import JobStopped
 
     paths = behaviour_checkpoints(cfg.behaviour)
     rng = np.random.default_rng(cfg.seed)

@@ -22,7 +22,6 @@ from typing import Any
 import numpy as np
 import torch
 
-from mimic.jobs.rundir import RunDir
 from mimic.learn.bc import gaussian_nll
 from mimic.learn.checkpoint import load_checkpoint, save_checkpoint
 from mimic.learn.env_factory import ActionScaling, deepmimic_action_units, make_env, space_dims
@@ -32,6 +31,7 @@ from mimic.offline.config import MiloConfig
 from mimic.offline.dataset import load_dataset
 from mimic.offline.discriminators import NeuralCost, RFFCost, TransitionFeatures
 from mimic.offline.expert_set import expert_transitions
+from mimic.runs.rundir import RunDir
 
 SIM_ENV_ID = "mimic/SimEnv-v0"
 KIND = "milo"
@@ -206,9 +206,9 @@ def run_milo(
     should_stop: Callable[[], bool] = lambda: False,
     on_step: Callable[[int, dict[str, float]], None] | None = None,
 ) -> dict[str, Any]:
-    from mimic.jobs.context import JobStopped
     from mimic.learn.config import RolloutConfig
     from mimic.learn.rollout import Sampler
+    from mimic.runs.context import JobStopped
 
     run_dir.path.mkdir(parents=True, exist_ok=True)
     milo = Milo(cfg, run_dir)

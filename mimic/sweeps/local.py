@@ -17,9 +17,9 @@ from pathlib import Path
 from typing import Any
 
 from mimic.atomic import write_atomic
-from mimic.jobs.context import EXIT_OK
 from mimic.jobs.kinds import get_kind
-from mimic.jobs.rundir import RunDir
+from mimic.runs.context import EXIT_OK
+from mimic.runs.rundir import RunDir
 from mimic.sweeps.planner import (
     TrialRecord,
     best_trial,

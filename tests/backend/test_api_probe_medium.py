@@ -34,7 +34,7 @@ def post_raw(svc, body: str):
     "body",
     [
         '{"kind": "synthetic", "config": {"steps": 1e999}}',  # a bounded field (was a 500)
-        '{"kind": "train", "config": {"algo": {"name": "ppo", "actor_lr": 1e999}}}',  # (was unbounded)
+        '{"kind": "train", "config": {"algo": {"name": "ppo", "actor_lr": 1e999}}}',
         '{"kind": "synthetic", "config": {"lr": -1E400}}',
     ],
 )

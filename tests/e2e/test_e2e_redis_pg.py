@@ -6,9 +6,9 @@ from sqlalchemy import func, select
 
 from backend.models import Metric
 from backend.testing import SYNTHETIC, processes_mentioning, wait_for
-from mimic.jobs import RunDir
 from mimic.jobs.runner import JobContext
 from mimic.jobs.synthetic import SyntheticConfig, run
+from mimic.runs.rundir import RunDir
 
 
 def metric_steps(stack, job_id: int, name: str = "loss") -> list[int]:

@@ -6,7 +6,8 @@ import sys
 import pytest
 from pydantic import ValidationError
 
-from mimic.jobs import RunDir, job_kinds, validate_config
+from mimic.jobs import job_kinds, validate_config
+from mimic.runs.rundir import RunDir
 
 
 def run_job(path):

@@ -8,11 +8,12 @@ import yaml
 from pydantic import ValidationError
 
 from backend.routes.policies import read_sidecar
-from mimic.jobs import RunDir, validate_config
+from mimic.jobs import validate_config
 from mimic.jobs.runner import run_job
 from mimic.learn.config import TrainConfig
 from mimic.learn.shipped import export_policy
 from mimic.learn.train import train
+from mimic.runs.rundir import RunDir
 
 SMOKE = Path(__file__).parents[2] / "configs" / "smoke_deepmimic.yaml"
 

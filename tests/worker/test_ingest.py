@@ -8,8 +8,8 @@ from sqlalchemy import select
 
 from backend import lifecycle
 from backend.models import Checkpoint, Clip, Job, Metric
-from mimic.jobs import RunDir
 from mimic.render.video import Mp4Writer
+from mimic.runs.rundir import RunDir
 from worker.ingest import RunIngest
 
 

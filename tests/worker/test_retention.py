@@ -9,7 +9,7 @@ from sqlalchemy import select
 from backend import lifecycle
 from backend.models import Checkpoint, Job
 from backend.retention import Retention, Row, eval_value
-from mimic.jobs import RunDir
+from mimic.runs.rundir import RunDir
 from worker.ingest import RunIngest, read_progress
 
 

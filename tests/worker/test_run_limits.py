@@ -9,9 +9,9 @@ import subprocess
 import sys
 import time
 
-from mimic.jobs import RunDir
-from mimic.jobs.context import EXIT_BAD_CONFIG
 from mimic.jobs.runner import run_job
+from mimic.runs.context import EXIT_BAD_CONFIG
+from mimic.runs.rundir import RunDir
 from worker.evalclips import ClipCadence, EvalClips
 from worker.ingest import RunIngest
 from worker.processes import run_preexec

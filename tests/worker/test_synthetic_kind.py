@@ -4,9 +4,9 @@ import json
 
 import torch
 
-from mimic.jobs import RunDir
 from mimic.jobs.runner import JobContext, JobStopped
 from mimic.jobs.synthetic import SyntheticConfig, run
+from mimic.runs.rundir import RunDir
 
 CONFIG = SyntheticConfig(steps=30, work=3, checkpoint_every=7, rows=64, dim=4, batch=8)
 

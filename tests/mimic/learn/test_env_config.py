@@ -12,8 +12,6 @@ import mimic.envs
 from mimic.envs.reset_options import ResetOptions
 from mimic.envs.reward import IMITATION_WEIGHTS
 from mimic.errors import ConfigError
-from mimic.jobs.context import EXIT_BAD_CONFIG
-from mimic.jobs.rundir import RunDir
 from mimic.jobs.runner import run_job
 from mimic.jobs.synthetic import SyntheticConfig
 from mimic.learn.config import TrainConfig
@@ -27,6 +25,8 @@ from mimic.learn.env_config import (
     RewardWeights,
 )
 from mimic.learn.env_factory import make_env
+from mimic.runs.context import EXIT_BAD_CONFIG
+from mimic.runs.rundir import RunDir
 
 
 def errors(doc: dict, model=TrainConfig) -> list[tuple[tuple, str]]:

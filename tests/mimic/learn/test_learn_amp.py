@@ -2,7 +2,6 @@ import numpy as np
 import pytest
 import torch
 
-from mimic.jobs.rundir import RunDir
 from mimic.learn.amp import gradient_penalty, lsgan_loss, style_reward
 from mimic.learn.config import TrainConfig
 from mimic.learn.gail import cross_entropy_loss, gail_reward
@@ -10,6 +9,7 @@ from mimic.learn.networks import Discriminator
 from mimic.learn.replay import ReplayBuffer
 from mimic.learn.rollout import Batch
 from mimic.learn.train import train
+from mimic.runs.rundir import RunDir
 
 
 def test_gradient_penalty_against_finite_differences():

@@ -3,8 +3,6 @@ import pytest
 import torch
 
 from mimic.errors import ConfigError
-from mimic.jobs.context import EXIT_BAD_CONFIG
-from mimic.jobs.rundir import RunDir
 from mimic.jobs.runner import run_job
 from mimic.learn.bc import BehaviourCloning
 from mimic.learn.config import ExpertConfig, TrainConfig
@@ -12,6 +10,8 @@ from mimic.learn.expert import load_expert_data
 from mimic.learn.learners import demonstrations
 from mimic.learn.networks import GaussianPolicy
 from mimic.learn.train import train
+from mimic.runs.context import EXIT_BAD_CONFIG
+from mimic.runs.rundir import RunDir
 
 
 def test_bc_recovers_a_linear_gaussian_expert(tmp_path):

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 import torch
 
-from mimic.jobs.rundir import RunDir
 from mimic.learn.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from mimic.learn.config import TrainConfig
 from mimic.learn.train import train
+from mimic.runs.rundir import RunDir
 
 
 def test_round_trip_keeps_tensors_arrays_and_strings(tmp_path):

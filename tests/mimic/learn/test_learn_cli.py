@@ -7,7 +7,7 @@ import yaml
 
 from mimic.cli import main
 from mimic.jobs import validate_config
-from mimic.jobs.rundir import RunDir
+from mimic.runs.rundir import RunDir
 
 CONFIGS = Path(__file__).parents[3] / "configs"
 SMOKE_PPO = str(CONFIGS / "smoke_ppo.yaml")

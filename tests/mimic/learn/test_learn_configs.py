@@ -4,9 +4,9 @@ from pathlib import Path
 
 import pytest
 
-from mimic.jobs.rundir import RunDir
 from mimic.learn.config import TrainConfig
 from mimic.learn.train import train
+from mimic.runs.rundir import RunDir
 
 CONFIGS = Path(__file__).parents[3] / "configs"
 # offline_*.yaml are studies of several stages (tests/mimic/offline/test_study.py)

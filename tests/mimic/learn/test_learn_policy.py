@@ -7,10 +7,10 @@ import pytest
 import torch
 
 from mimic.errors import ConfigError
-from mimic.jobs.rundir import RunDir
 from mimic.learn.config import TrainConfig
 from mimic.learn.policy import PolicySpec, load_policy, spec_for_run
 from mimic.learn.train import Trainer, train
+from mimic.runs.rundir import RunDir
 
 FLOOR = 0.5  # far above the default 0.02: InvertedPendulum's velocity components fall below it
 

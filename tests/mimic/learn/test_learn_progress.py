@@ -2,9 +2,9 @@
 
 import json
 
-from mimic.jobs.rundir import RunDir
 from mimic.learn.config import TrainConfig
 from mimic.learn.train import train
+from mimic.runs.rundir import RunDir
 
 
 def _cfg(**limits) -> TrainConfig:

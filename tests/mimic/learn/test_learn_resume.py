@@ -8,9 +8,9 @@ import time
 
 import pytest
 
-from mimic.jobs.rundir import RunDir
 from mimic.learn.config import TrainConfig
 from mimic.learn.train import TrainingStopped, reproducible, train
+from mimic.runs.rundir import RunDir
 
 
 def _tiny(env_id: str, workers: int, algo: dict | None = None) -> dict:

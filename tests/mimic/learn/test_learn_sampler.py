@@ -5,13 +5,13 @@ import pytest
 import torch
 
 from mimic.envs import IMITATE_ID
-from mimic.jobs.rundir import RunDir
 from mimic.learn.acting import batched_means
 from mimic.learn.config import PolicyConfig, RolloutConfig, TrainConfig
 from mimic.learn.env_factory import make_env
 from mimic.learn.policy import PolicySpec, probe_env
 from mimic.learn.rollout import Sampler
 from mimic.learn.train import TrainingStopped, reproducible, train
+from mimic.runs.rundir import RunDir
 
 ENV = "Hopper-v5"  # its MuJoCo state is saved: episodes carry over iterations
 SEED = 3

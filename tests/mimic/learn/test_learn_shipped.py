@@ -10,12 +10,12 @@ import pytest
 import torch
 
 from mimic.cli import main
-from mimic.jobs.rundir import RunDir
 from mimic.learn.checkpoint import CheckpointError
 from mimic.learn.config import TrainConfig
 from mimic.learn.evaluate import evaluate_policy
 from mimic.learn.policy import load_policy
 from mimic.learn.train import train
+from mimic.runs.rundir import RunDir
 
 CONFIGS = Path(__file__).parents[3] / "configs"
 

@@ -1,8 +1,8 @@
 """PPO and TRPO each solve a small continuous-control task within about a minute."""
 
-from mimic.jobs.rundir import RunDir
 from mimic.learn.config import TrainConfig
 from mimic.learn.train import train
+from mimic.runs.rundir import RunDir
 
 
 def _solve(doc: dict, path) -> dict:

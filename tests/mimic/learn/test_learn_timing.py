@@ -3,9 +3,9 @@ inside the rollout processes as well as in the learner."""
 
 import pytest
 
-from mimic.jobs.rundir import RunDir
 from mimic.learn.config import TrainConfig
 from mimic.learn.train import reproducible, train
+from mimic.runs.rundir import RunDir
 
 PARTS = ("env", "forward", "sampler", "collect", "update", "other", "idle")
 

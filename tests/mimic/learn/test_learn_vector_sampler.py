@@ -6,12 +6,12 @@ import pytest
 import torch
 
 from mimic.envs import AMP_ID, HEADING_AMP_ID, IMITATE_ID
-from mimic.jobs.rundir import RunDir
 from mimic.learn.config import PolicyConfig, RolloutConfig, TrainConfig
 from mimic.learn.policy import PolicySpec, probe_env
 from mimic.learn.rollout import Sampler, env_threads
 from mimic.learn.train import TrainingStopped, reproducible, train
 from mimic.learn.vector_slots import VectorSlotGroup
+from mimic.runs.rundir import RunDir
 from tests.mimic.learn.test_learn_sampler import RATE, SEED, per_slot_reference
 
 KWARGS = {"horizon": 1.0}  # 30-step episodes: ends, falls and resets within an iteration

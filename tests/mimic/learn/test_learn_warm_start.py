@@ -6,10 +6,10 @@ import torch
 from pydantic import ValidationError
 
 from mimic.errors import ConfigError
-from mimic.jobs.rundir import RunDir
 from mimic.learn.config import TrainConfig
 from mimic.learn.policy import load_policy
 from mimic.learn.train import train
+from mimic.runs.rundir import RunDir
 
 
 def _cfg(**extra) -> dict:

@@ -55,8 +55,12 @@ def test_evaluation_runs_training_only_settings_at_the_env_defaults():
         {
             "env": {
                 "id": "mimic/HumanoidImitate-v0",
-                "kwargs": {"motion": "walk", "horizon": 10.0, "pose_termination": 0.25,
-                           "reset_options": {"state_noise": 0.01}},
+                "kwargs": {
+                    "motion": "walk",
+                    "horizon": 10.0,
+                    "pose_termination": 0.25,
+                    "reset_options": {"state_noise": 0.01},
+                },
             },
             "algo": {"name": "ppo"},
         }

@@ -7,13 +7,13 @@ import torch
 from pydantic import ValidationError
 
 from mimic.envs import IMITATE_ID
-from mimic.jobs.rundir import RunDir
 from mimic.learn.checkpoint import load_checkpoint
 from mimic.learn.config import PolicyConfig, RolloutConfig, StartWeightingConfig, TrainConfig
 from mimic.learn.policy import PolicySpec, probe_env
 from mimic.learn.rollout import Sampler
 from mimic.learn.start_weights import StartWeights, bins_for
 from mimic.learn.train import TrainingStopped, reproducible, train
+from mimic.runs.rundir import RunDir
 
 
 def test_weights_move_toward_the_bin_falls_happen_in():

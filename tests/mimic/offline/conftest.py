@@ -4,12 +4,12 @@ imitate env (walk, 1 s episodes), a dataset collected from them, an ensemble fit
 import pytest
 import torch
 
-from mimic.jobs.context import JobContext
-from mimic.jobs.rundir import RunDir
 from mimic.learn.checkpoint import save_checkpoint
 from mimic.learn.config import TrainConfig
 from mimic.learn.policy import spec_for_run
 from mimic.offline.config import DatasetConfig, DynamicsConfig
+from mimic.runs.context import JobContext
+from mimic.runs.rundir import RunDir
 
 ENV = {"id": "mimic/HumanoidImitate-v0",
        "kwargs": {"motion": "walk", "horizon": 1.0, "pose_termination": 0.5},
@@ -48,18 +48,19 @@ def behaviour_run(tmp_path_factory) -> RunDir:
 
 @pytest.fixture(scope="session")
 def dataset_run(tmp_path_factory, behaviour_run) -> RunDir:
-    from mimic.offline.stages import run_dataset
+    from mimic.jobs.offline import run_dataset
 
     run = RunDir(tmp_path_factory.mktemp("dataset"))
-    cfg = DatasetConfig(behaviour=str(behaviour_run.path), transitions=400, eval_episodes=3,
-                        horizon=1.0)
+    cfg = DatasetConfig(
+        behaviour=str(behaviour_run.path), transitions=400, eval_episodes=3, horizon=1.0
+    )
     run.write_result(run_dataset(cfg, JobContext(run)))
     return run
 
 
 @pytest.fixture(scope="session")
 def ensemble_run(tmp_path_factory, dataset_run) -> RunDir:
-    from mimic.offline.stages import run_dynamics
+    from mimic.jobs.offline import run_dynamics
 
     run = RunDir(tmp_path_factory.mktemp("dynamics"))
     cfg = DynamicsConfig(dataset=str(dataset_run.latest_checkpoint()), hidden=[64, 64],

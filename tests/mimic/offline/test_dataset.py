@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from mimic.errors import ConfigError
-from mimic.jobs.context import JobContext
-from mimic.jobs.rundir import RunDir
+from mimic.jobs.offline import run_dataset
 from mimic.offline.config import DatasetConfig
 from mimic.offline.dataset import Episode, OfflineDataset, build_dataset, episode_statistics
-from mimic.offline.stages import run_dataset
+from mimic.runs.context import JobContext
+from mimic.runs.rundir import RunDir
 
 
 def _episode(length: int, cost: float, source: int = 0) -> Episode:
@@ -81,8 +81,13 @@ def test_cost_band_keeps_only_checkpoints_inside_it(dataset_run, behaviour_run):
     assert [r["kept"] for r in records].count(True) == 1
     assert {e.source for e in data.episodes} == {0} and len(data.sources) == 1
     by_iteration = build_dataset(
-        DatasetConfig(behaviour=str(behaviour_run.path), transitions=10, eval_episodes=1,
-                      horizon=1.0, iterations=(15, 25))  # fmt: skip
+        DatasetConfig(
+            behaviour=str(behaviour_run.path),
+            transitions=10,
+            eval_episodes=1,
+            horizon=1.0,
+            iterations=(15, 25),
+        )  # fmt: skip
     )[1]
     assert [r["iteration"] for r in by_iteration] == [20]
 

@@ -62,9 +62,9 @@ def test_bonus_is_the_largest_pairwise_distance_of_the_members():
     ens = Ensemble(3, 1, [8], 3)
     s, a = torch.randn(5, 3), torch.randn(5, 1)
     y = ens.predict_normalised(s, a)
-    expected = torch.stack(
-        [(y[i] - y[j]).norm(dim=-1) for i in range(3) for j in range(3)]
-    ).max(0).values
+    expected = (
+        torch.stack([(y[i] - y[j]).norm(dim=-1) for i in range(3) for j in range(3)]).max(0).values
+    )
     torch.testing.assert_close(disagreement(ens, s, a), expected)
     ens.members[1].load_state_dict(ens.members[0].state_dict())
     ens.members[2].load_state_dict(ens.members[0].state_dict())

@@ -5,14 +5,14 @@ import numpy as np
 import torch
 
 from mimic.envs.observation import NUM_BODIES
-from mimic.jobs.context import JobContext
-from mimic.jobs.rundir import RunDir
+from mimic.jobs.offline import run_milo_job
 from mimic.offline.config import MiloConfig
 from mimic.offline.dataset import OfflineDataset
 from mimic.offline.discriminators import TransitionFeatures
 from mimic.offline.dynamics import Ensemble
 from mimic.offline.expert_set import expert_transitions
-from mimic.offline.stages import run_milo_job
+from mimic.runs.context import JobContext
+from mimic.runs.rundir import RunDir
 
 SMALL = {"hidden": [32], "value_hidden": [32], "init_std": 0.3, "learn_std": True}
 

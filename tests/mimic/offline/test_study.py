@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from mimic.errors import ConfigError
-from mimic.offline.study import check_study, run_study
+from mimic.jobs.study import check_study, run_study
 
 CONFIGS = Path(__file__).parents[3] / "configs"
 

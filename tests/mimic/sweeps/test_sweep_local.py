@@ -7,7 +7,7 @@ import sys
 
 import yaml
 
-from mimic.jobs.rundir import RunDir
+from mimic.runs.rundir import RunDir
 
 MIMIC = [sys.executable, "-c", "import sys; from mimic.cli import main; sys.exit(main())"]
 STEPS = 300

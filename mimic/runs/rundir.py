@@ -3,6 +3,7 @@
 import json
 import math
 import os
+import re
 import time
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,13 @@ from mimic.atomic import write_atomic
 
 JOB_FILE = "job.yaml"
 OWNER_FILE = "owner"  # the identity of the service job the directory belongs to
+CHECKPOINT_NAME = re.compile(r"^ckpt_(\d+)\.pt$")
+
+
+def checkpoint_step(filename: str) -> int | None:
+    """The step of a checkpoint file's name (ckpt_<step>.pt), None for any other name."""
+    m = CHECKPOINT_NAME.match(filename)
+    return int(m.group(1)) if m else None
 
 
 class ForeignRunDir(ValueError):
@@ -25,7 +33,7 @@ class RunDir:
         self._started = time.monotonic()
         self._wall_offset = 0.0  # wall time already spent before a resume
 
-    # -- layout --------------------------------------------------------------------------
+    # -- layout: every path a reader (the worker, the API) looks at; nothing is created ---
     @property
     def job_file(self) -> Path:
         return self.path / JOB_FILE
@@ -35,21 +43,53 @@ class RunDir:
         return self.path / "metrics.jsonl"
 
     @property
+    def progress_file(self) -> Path:
+        return self.path / "progress.json"
+
+    @property
+    def result_file(self) -> Path:
+        return self.path / "result.json"
+
+    @property
+    def log_file(self) -> Path:
+        """The run's stdout and stderr, as the worker or a local sweep runs it."""
+        return self.path / "log.txt"
+
+    @property
     def checkpoints(self) -> Path:
-        return self._subdir("checkpoints")
+        return self.path / "checkpoints"
 
     @property
     def clips(self) -> Path:
-        return self._subdir("clips")
+        return self.path / "clips"
 
     @property
     def evals(self) -> Path:
-        return self._subdir("eval")
+        return self.path / "eval"
 
-    def _subdir(self, name: str) -> Path:
-        d = self.path / name
-        d.mkdir(parents=True, exist_ok=True)
-        return d
+    @property
+    def eval_clips_log(self) -> Path:
+        """The output of the worker's evaluation-clip renders."""
+        return self.path / "eval_clips.log"
+
+    def clip_file(self, name: str) -> Path:
+        return self.clips / f"{name}.mp4"
+
+    def eval_file(self, name: str) -> Path:
+        return self.evals / f"{name}.json"
+
+    def checkpoint_files(self) -> list[tuple[int, Path]]:
+        """(step, path) of every ckpt_<step>.pt, oldest first."""
+        if not self.checkpoints.is_dir():
+            return []
+        found = [(checkpoint_step(p.name), p) for p in self.checkpoints.iterdir()]
+        return sorted((step, p) for step, p in found if step is not None)
+
+    @staticmethod
+    def writable(path: Path) -> Path:
+        """`path` with its folder made: for a file about to be written into the layout."""
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return path
 
     # -- job -----------------------------------------------------------------------------
     def claim(self, owner: str) -> None:
@@ -116,27 +156,27 @@ class RunDir:
 
     def progress(self, done: float, total: float, unit: str = "") -> None:
         doc = {"done": done, "total": total, "unit": unit}
-        write_atomic(self.path / "progress.json", json.dumps(doc).encode())
+        write_atomic(self.progress_file, json.dumps(doc).encode())
 
     # -- checkpoints ---------------------------------------------------------------------
     def checkpoint_path(self, step: int) -> Path:
-        return self.checkpoints / f"ckpt_{step:08d}.pt"
+        return self.writable(self.checkpoints / f"ckpt_{step:08d}.pt")
 
     def mark_latest(self, path: Path) -> None:
         """Call after the checkpoint file itself has been written atomically."""
-        write_atomic(self.checkpoints / "latest", path.name.encode())
+        write_atomic(self.writable(self.checkpoints / "latest"), path.name.encode())
 
     def latest_checkpoint(self) -> Path | None:
-        marker = self.path / "checkpoints" / "latest"
+        marker = self.checkpoints / "latest"
         if not marker.exists():
             return None
-        path = self.path / "checkpoints" / marker.read_text().strip()
+        path = self.checkpoints / marker.read_text().strip()
         return path if path.exists() else None
 
     # -- result --------------------------------------------------------------------------
     def write_result(self, result: dict[str, Any]) -> None:
-        write_atomic(self.path / "result.json", json.dumps(result, indent=2).encode())
+        write_atomic(self.result_file, json.dumps(result, indent=2).encode())
 
     def read_result(self) -> dict[str, Any] | None:
-        path = self.path / "result.json"
+        path = self.result_file
         return json.loads(path.read_text()) if path.exists() else None

@@ -4,7 +4,7 @@
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from mimic.jobs.rundir import RunDir
+from mimic.runs.rundir import RunDir
 
 EXIT_OK, EXIT_BAD_CONFIG, EXIT_STOPPED = 0, 2, 3
 EXIT_UNWRITABLE = 4  # the run directory refused a write (read-only, full): worth a retry

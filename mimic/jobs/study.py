@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Any
 
 from mimic.errors import ConfigError
-from mimic.jobs.context import EXIT_OK
 from mimic.jobs.kinds import get_kind
-from mimic.jobs.rundir import RunDir
+from mimic.runs.context import EXIT_OK
+from mimic.runs.rundir import RunDir
 
 
 def _substitute(value: Any, outputs: dict[str, str], where: str) -> Any:

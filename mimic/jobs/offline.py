@@ -79,11 +79,11 @@ def _split(dataset, fraction: float, seed: int) -> tuple[list[int], list[int]]:
 def run_dynamics(cfg: DynamicsConfig, ctx) -> dict[str, Any]:
     import torch
 
-    from mimic.jobs.context import JobStopped
     from mimic.learn.checkpoint import load_checkpoint
     from mimic.learn.evaluate import write_eval_record
     from mimic.offline.dataset import load_dataset
     from mimic.offline.dynamics import Ensemble, EnsembleTrainer, fit_ensemble, replay_error
+    from mimic.runs.context import JobStopped
 
     run_dir = ctx.run_dir
     run_dir.path.mkdir(parents=True, exist_ok=True)
