@@ -16,21 +16,15 @@ reward r_task.
 """
 
 import json
-import math
 
 import numpy as np
 import torch
 
 from mimic.envs.amp_features import ExpertTransitions
-from mimic.learn.adversarial import AdversarialCheckpoint
+from mimic.learn.adversarial import AdversarialCheckpoint, disc_steps, regularised, score_terms
 from mimic.learn.config import AMPConfig
-from mimic.learn.networks import (
-    Discriminator,
-    GaussianPolicy,
-    ValueFunction,
-    device_of,
-    weight_l2,
-)
+from mimic.learn.discriminator_update import input_gradient_penalty, train_discriminator
+from mimic.learn.networks import Discriminator, GaussianPolicy, ValueFunction, device_of
 from mimic.learn.ppo import PPO
 from mimic.learn.replay import ReplayBuffer
 from mimic.learn.rollout import Batch
@@ -43,8 +37,7 @@ def lsgan_loss(d_expert: torch.Tensor, d_agent: torch.Tensor) -> torch.Tensor:
 def gradient_penalty(disc: Discriminator, x_norm: torch.Tensor) -> torch.Tensor:
     """½·mean ‖∇_x D(x)‖² at normalised inputs, differentiable w.r.t. D's weights."""
     x = x_norm.detach().requires_grad_(True)
-    (grad,) = torch.autograd.grad(disc.forward_normalised(x).sum(), x, create_graph=True)
-    return 0.5 * grad.pow(2).sum(-1).mean()
+    return input_gradient_penalty(disc.forward_normalised(x), x)
 
 
 def style_reward(logits: torch.Tensor, scale: float) -> torch.Tensor:
@@ -98,42 +91,30 @@ class AMP(AdversarialCheckpoint):
         return stats
 
     def discriminator_loss(
-        self, expert: torch.Tensor, agent: torch.Tensor
+        self, d_e: torch.Tensor, d_a: torch.Tensor, x_e: torch.Tensor, x_a: torch.Tensor
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        cfg = self.cfg
-        x_e, x_a = self.disc.in_norm(expert), self.disc.in_norm(agent)
-        d_e, d_a = self.disc.forward_normalised(x_e), self.disc.forward_normalised(x_a)
+        """L_D of the module docstring at the logits of normalised inputs x_e, x_a."""
         gan = lsgan_loss(d_e, d_a)
         gp = gradient_penalty(self.disc, x_e)
-        logit_reg = 0.5 * self.disc.logit.weight.pow(2).sum()
-        decay = weight_l2(self.disc)
-        loss = gan + cfg.grad_penalty * gp + cfg.disc.logit_reg * logit_reg
-        loss = loss + cfg.disc.weight_decay * decay
-        accuracy = 0.5 * ((d_e > 0).float().mean() + (d_a < 0).float().mean())
-        terms = {
-            "disc_loss": gan,
-            "disc_grad_penalty": gp,
-            "disc_accuracy": accuracy,
-            "disc_expert_score": d_e.mean(),
-            "disc_agent_score": d_a.mean(),
-        }
-        return loss, terms
+        loss = regularised(gan + self.cfg.grad_penalty * gp, self.disc, self.cfg.disc)
+        return loss, {"disc_loss": gan, "disc_grad_penalty": gp, **score_terms(d_e, d_a)}
 
     def update_discriminator(self, n: int, generator: torch.Generator) -> dict[str, float]:
         d = self.cfg.disc
-        steps = math.ceil(d.steps_per_batch * n / d.batch_size)
-        logs: dict[str, list[float]] = {}
-        for _ in range(steps):
+
+        def draw() -> tuple[torch.Tensor, torch.Tensor]:
             dev = device_of(self.disc)
             expert = self.expert_buffer.sample(d.batch_size, generator).to(dev)
             agent = self.agent_buffer.sample(d.batch_size, generator).to(dev)
-            loss, terms = self.discriminator_loss(expert, agent)
-            self.disc_opt.zero_grad()
-            loss.backward()
-            self.disc_opt.step()
-            for k, v in terms.items():
-                logs.setdefault(k, []).append(v.item())
-        return {k: float(np.mean(v)) for k, v in logs.items()}
+            return self.disc.in_norm(expert), self.disc.in_norm(agent)
+
+        return train_discriminator(
+            self.disc.forward_normalised,
+            self.disc_opt,
+            draw,
+            self.discriminator_loss,
+            disc_steps(d, n),
+        )
 
     def extra_state(self) -> dict:
         return {

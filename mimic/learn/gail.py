@@ -8,21 +8,14 @@ With D(x) = σ(logit(x)) the probability that x is the expert's:
     r   = -log(1 - D(x)) = softplus(logit(x))                 (mixed with the task reward)
 """
 
-import math
-
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from mimic.learn.adversarial import AdversarialCheckpoint
+from mimic.learn.adversarial import AdversarialCheckpoint, disc_steps, regularised, score_terms
 from mimic.learn.config import GAILConfig
-from mimic.learn.networks import (
-    Discriminator,
-    GaussianPolicy,
-    ValueFunction,
-    device_of,
-    weight_l2,
-)
+from mimic.learn.discriminator_update import train_discriminator
+from mimic.learn.networks import Discriminator, GaussianPolicy, ValueFunction, device_of
 from mimic.learn.ppo import PPO
 from mimic.learn.rollout import Batch
 
@@ -80,31 +73,22 @@ class GAIL(AdversarialCheckpoint):
         stats["learned_episode_return"] = batch.mean_episode_sum(rewards)
         return stats
 
+    def discriminator_loss(
+        self, le: torch.Tensor, la: torch.Tensor, e: torch.Tensor, a: torch.Tensor
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        ce = cross_entropy_loss(le, la)
+        return regularised(ce, self.disc, self.cfg.disc), {"disc_loss": ce, **score_terms(le, la)}
+
     def update_discriminator(self, agent: torch.Tensor, generator) -> dict[str, float]:
         d = self.cfg.disc
-        steps = math.ceil(d.steps_per_batch * len(agent) / d.batch_size)
-        logs: dict[str, list[float]] = {}
-        for _ in range(steps):
-            e = self.expert[
-                torch.randint(0, len(self.expert), (d.batch_size,), generator=generator)
-            ]
-            a = agent[torch.randint(0, len(agent), (d.batch_size,), generator=generator)]
-            le, la = self.disc(e), self.disc(a)
-            ce = cross_entropy_loss(le, la)
-            loss = ce + d.logit_reg * 0.5 * self.disc.logit.weight.pow(2).sum()
-            loss = loss + d.weight_decay * weight_l2(self.disc)
-            self.disc_opt.zero_grad()
-            loss.backward()
-            self.disc_opt.step()
-            acc = 0.5 * ((le > 0).float().mean() + (la < 0).float().mean())
-            for k, v in (
-                ("disc_loss", ce),
-                ("disc_accuracy", acc),
-                ("disc_expert_score", le.mean()),
-                ("disc_agent_score", la.mean()),
-            ):
-                logs.setdefault(k, []).append(v.item())
-        return {k: float(np.mean(v)) for k, v in logs.items()}
+
+        def draw() -> tuple[torch.Tensor, torch.Tensor]:
+            e = torch.randint(0, len(self.expert), (d.batch_size,), generator=generator)
+            a = torch.randint(0, len(agent), (d.batch_size,), generator=generator)
+            return self.expert[e], agent[a]
+
+        steps = disc_steps(d, len(agent))
+        return train_discriminator(self.disc, self.disc_opt, draw, self.discriminator_loss, steps)
 
     def extra_state(self) -> dict:
         return {}

@@ -19,6 +19,11 @@ import numpy as np
 import torch
 from torch.nn import functional as F
 
+from mimic.learn.discriminator_update import (
+    classifier_accuracy,
+    input_gradient_penalty,
+    train_discriminator,
+)
 from mimic.learn.networks import mlp
 
 
@@ -102,25 +107,26 @@ class NeuralCost:
     def logits(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x).squeeze(-1)
 
+    def loss(
+        self, le: torch.Tensor, la: torch.Tensor, xe: torch.Tensor, xa: torch.Tensor
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        """Logistic loss, policy labelled 1 and expert 0, plus the expert gradient penalty;
+        the logged loss is the whole of it."""
+        loss = F.binary_cross_entropy_with_logits(la, torch.ones_like(la)) + \
+            F.binary_cross_entropy_with_logits(le, torch.zeros_like(le))  # fmt: skip
+        if self.gp:
+            loss = loss + self.gp * input_gradient_penalty(le, xe)
+        return loss, {"disc_loss": loss, "disc_accuracy": classifier_accuracy(la, le)}
+
     def update(self, policy_x: np.ndarray) -> dict[str, float]:
         agent = torch.as_tensor(policy_x, dtype=torch.float32)
-        losses, accs = [], []
-        for _ in range(self.steps):
+
+        def draw() -> tuple[torch.Tensor, torch.Tensor]:
             ia = torch.randint(len(agent), (self.batch,), generator=self.generator)
             ie = torch.randint(len(self.expert), (self.batch,), generator=self.generator)
-            xa, xe = agent[ia], self.expert[ie].requires_grad_(True)
-            la, le = self.logits(xa), self.logits(xe)
-            loss = F.binary_cross_entropy_with_logits(la, torch.ones_like(la)) + \
-                F.binary_cross_entropy_with_logits(le, torch.zeros_like(le))  # fmt: skip
-            if self.gp:
-                (grad,) = torch.autograd.grad(le.sum(), xe, create_graph=True)
-                loss = loss + 0.5 * self.gp * grad.pow(2).sum(-1).mean()
-            self.opt.zero_grad()
-            loss.backward()
-            self.opt.step()
-            losses.append(loss.item())
-            accs.append(0.5 * ((la > 0).float().mean() + (le < 0).float().mean()).item())
-        return {"disc_loss": float(np.mean(losses)), "disc_accuracy": float(np.mean(accs))}
+            return self.expert[ie].requires_grad_(True), agent[ia]  # the penalty's ∇_x
+
+        return train_discriminator(self.logits, self.opt, draw, self.loss, self.steps)
 
     @torch.no_grad()
     def __call__(self, x: np.ndarray) -> np.ndarray:
