@@ -5,18 +5,29 @@
     "job:ID"          the newest checkpoint of job ID
     "policy:NAME"     a shipped policy: policies/NAME.pt of the repository (GET /api/policies)
 
-At submit the API writes the artifact to $MIMICLAB_HOME/artifacts/<kind>/<id><suffix> and puts
-that path in the config, so the engine's validators see a real file. A worker on another host
-(another disk) writes any such file it lacks from the database before the run starts.
+Only the fields the engine types as references are read (mimic/references.py: a motion, a
+policy, an earlier job's output); a string of the same shape in any other field is the
+config model's to judge. At submit the API writes the artifact to
+$MIMICLAB_HOME/artifacts/<kind>/<id><suffix> and puts that path in the config, so the engine's
+validators see a real file. A worker on another host (another disk) writes any such file it
+lacks from the database before the run starts.
+
+A field typed `JobOutput(kind=K)` must name, by `job:ID` (or `checkpoint:ID` in a list), a job
+of kind K: its output once it succeeded, or, where the marker says `checkpoints_within=BAND`,
+the job's checkpoint files whose steps lie in the sibling field BAND (none there is refused).
 
 Unless the settings allow it (embedded mode, single-user), a submitted config may not name
-files of the server itself: the engine's CLI accepts paths, but over a shared API they would let
-any token holder read files of the server through the job runner. That includes a bare name
-("secret.txt"): the engine would open it relative to the worker's working directory.
+files of the server itself in those fields: the engine's CLI accepts paths, but over a shared
+API they would let any token holder read files of the server through the job runner. That
+includes a bare name ("secret.txt"): the engine would open it relative to the worker's working
+directory. (No other field of a config names a file: the rest are numbers, flags, allow-listed
+env ids, body names and run-directory file names without a folder.)
 """
 
+import copy
 import os
 import re
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +36,8 @@ from sqlalchemy.orm import Session
 
 from backend.models import Checkpoint, Job, MotionUpload
 from mimic.atomic import write_atomic
+from mimic.jobs import get_kind, job_kinds
+from mimic.references import JobOutput, Location, Reference, reference_fields
 
 REFERENCE = re.compile(r"^(upload|checkpoint|job|policy):(.+)$")
 ARTIFACT = re.compile(r"/artifacts/(motions|checkpoints)/([0-9a-f]{32})\.(txt|pt)$")
@@ -54,6 +67,10 @@ def _write(path: Path, data: bytes) -> None:
     write_atomic(path, data)
 
 
+def _job_id(key: str) -> int | None:
+    return int(key) if key.isascii() and key.isdigit() else None
+
+
 def _resolve_one(s: Session, home: Path, loc: list, kind: str, key: str) -> str:
     if kind == "policy":
         shipped = shipped_policies()
@@ -69,11 +86,12 @@ def _resolve_one(s: Session, home: Path, loc: list, kind: str, key: str) -> str:
         _write(path, upload.text.encode())
         return str(path)
     if kind == "job":
-        if not key.isdigit():
+        job_id = _job_id(key)
+        if job_id is None:
             raise UnknownReference(loc, f"job:{key}: expected a job id")
         ckpt = s.scalar(
             select(Checkpoint)
-            .where(Checkpoint.job_id == int(key))
+            .where(Checkpoint.job_id == job_id)
             .order_by(Checkpoint.step.desc())
             .limit(1)
         )
@@ -89,23 +107,63 @@ def _resolve_one(s: Session, home: Path, loc: list, kind: str, key: str) -> str:
 
 
 def resolve(
-    s: Session, home: Path, config: Any, loc: list | None = None, allow_paths: bool = False
+    s: Session, home: Path, config: Any, kind: str | None = None, *, allow_paths: bool = False
 ) -> Any:
-    """The config with every reference replaced by its file's path."""
-    loc = loc or []
-    if isinstance(config, dict):
-        return {k: resolve(s, home, v, [*loc, k], allow_paths) for k, v in config.items()}
-    if isinstance(config, list):
-        return [resolve(s, home, v, [*loc, i], allow_paths) for i, v in enumerate(config)]
-    if isinstance(config, str) and (m := REFERENCE.match(config)):
-        return _resolve_one(s, home, loc, m.group(1), m.group(2))
-    if isinstance(config, str) and not allow_paths and _is_server_path(config, home):
-        raise UnknownReference(
-            loc,
-            f"{config[:200]!r} is a server file path; name a shipped motion, upload:NAME, "
-            "checkpoint:ID, job:ID or policy:NAME instead",
-        )
+    """The config of a job of kind `kind` with every reference in its reference-typed fields
+    replaced by its file's path (and the artifact written there); the inputs of earlier jobs
+    (`JobOutput` fields) are checked first. Raises UnknownReference at the field for a
+    reference to nothing, an input of a job of the wrong kind or state, and (unless
+    `allow_paths`) a path of a server file. Other fields are left as they are. Without a kind,
+    the fields that any job kind types as references are read."""
+    found = list(_reference_fields(kind, config))
+    out = copy.deepcopy(config)
+    done: set[Location] = set()
+    for loc, value, ref in found:
+        if isinstance(ref, JobOutput):
+            paths = _job_output(s, home, config, loc, value, ref)
+            if paths is not None:
+                _put(out, loc, paths)
+                done.add(loc)
+    for loc, value, _ref in found:
+        if loc in done:
+            continue
+        if m := REFERENCE.match(value):
+            _put(out, loc, _resolve_one(s, home, list(loc), m.group(1), m.group(2)))
+        elif not allow_paths and _is_server_path(value, home):
+            raise UnknownReference(
+                list(loc),
+                f"{value[:200]!r} is a server file path; name a shipped motion, upload:NAME, "
+                "checkpoint:ID, job:ID or policy:NAME instead",
+            )
+    return out
+
+
+def _reference_fields(kind: str | None, config: Any) -> Iterator[tuple[Location, str, Reference]]:
+    """The reference-typed strings of the config (mimic/references.py), once per location."""
+    models = [get_kind(kind).config_model] if kind is not None else [
+        k.config_model for k in job_kinds().values()
+    ]  # fmt: skip
+    seen: set[Location] = set()
+    for model in models:
+        for loc, value, ref in reference_fields(model, config):
+            if loc not in seen and isinstance(value, str):
+                seen.add(loc)
+                yield loc, value, ref
+
+
+def _get(config: Any, loc: Location) -> Any:
+    for part in loc:
+        if isinstance(config, dict) and isinstance(part, str):
+            config = config.get(part)
+        elif isinstance(config, list) and isinstance(part, int) and part < len(config):
+            config = config[part]
+        else:
+            return None
     return config
+
+
+def _put(config: Any, loc: Location, value: Any) -> None:
+    _get(config, loc[:-1])[loc[-1]] = value
 
 
 def _is_server_path(value: str, home: Path) -> bool:
@@ -150,7 +208,7 @@ def materialize(s: Session, config: Any) -> None:
                 _write(path, ckpt.data)
 
 
-# -- inputs of the offline stages (mimic/offline/config.py STAGE_INPUTS) ----------
+# -- inputs that are earlier jobs' outputs (mimic/references.py JobOutput) -------------
 
 
 def _band(value: Any) -> tuple[float, float] | None:
@@ -160,51 +218,55 @@ def _band(value: Any) -> tuple[float, float] | None:
     return None  # absent or malformed: the config model reports a malformed one
 
 
-def resolve_stage_inputs(s: Session, home: Path, kind: str, config: Any) -> Any:
-    """An offline stage's `job:ID` inputs: the job must exist and be of the kind the field
-    needs; a dataset's `behaviour: job:ID` becomes the train job's checkpoint files inside
-    `iterations` (none there is refused: an empty band); other inputs need a succeeded job
-    (its output is written last). Other kinds and fields pass through to `resolve`."""
-    from mimic.offline.config import STAGE_INPUTS
-
-    inputs = STAGE_INPUTS.get(kind)
-    if not inputs or not isinstance(config, dict):
-        return config
-    out = dict(config)
-    for field, needed in inputs.items():
-        value = config.get(field)
-        if isinstance(value, list):  # behaviour's list form: each reference of the kind needed
-            for i, item in enumerate(value):
-                _check_source_kind(s, [field, i], item, needed)
-            continue
-        m = re.fullmatch(r"job:(\d+)", value) if isinstance(value, str) else None
-        if m is None:
-            continue
-        job = _job_of_kind(s, [field], int(m.group(1)), needed)
-        if field != "behaviour":
-            if job.state != "succeeded":
-                raise UnknownReference(
-                    [field], f"job {job.id} is {job.state}; its output exists once it succeeded"
-                )
-            continue
-        band = _band(config.get("iterations"))
-        rows = s.scalars(
-            select(Checkpoint).where(Checkpoint.job_id == job.id).order_by(Checkpoint.step)
-        ).all()
-        chosen = [c for c in rows if band is None or band[0] <= c.step <= band[1]]
-        if not chosen:
-            steps = ", ".join(str(c.step) for c in rows) or "none"
-            where = ["iterations"] if band and rows else [field]
+def _job_output(
+    s: Session, home: Path, config: Any, loc: Location, value: str, ref: JobOutput
+) -> list[str] | None:
+    """Check an input that names an earlier job: it must exist and be of kind `ref.kind`.
+    A `job:ID` of the field itself needs a succeeded job (its output is written last), or,
+    with `ref.checkpoints_within`, becomes the paths of the job's checkpoint files inside that
+    sibling band (returned; none there is refused: an empty band). In a list of inputs each
+    `job:ID` or `checkpoint:ID` must be of a job of that kind. Anything else, and the
+    resolving of what is not returned, is `resolve`'s."""
+    m = REFERENCE.match(value)
+    if m is None:
+        return None  # a path: `resolve` and the config model judge it
+    scheme, key = m.groups()
+    if isinstance(loc[-1], int):  # an item of a list of inputs
+        if scheme == "job" and (job_id := _job_id(key)) is not None:
+            _job_of_kind(s, list(loc), job_id, ref.kind)  # (a malformed id: `resolve` names it)
+        elif scheme == "checkpoint":
+            owner = s.scalar(select(Checkpoint.job_id).where(Checkpoint.id == key))
+            if owner is not None:  # (an unknown checkpoint: `resolve` names it)
+                _job_of_kind(s, list(loc), owner, ref.kind)
+        return None
+    job_id = _job_id(key) if scheme == "job" else None
+    if job_id is None:
+        return None
+    job = _job_of_kind(s, list(loc), job_id, ref.kind)
+    if ref.checkpoints_within is None:
+        if job.state != "succeeded":
             raise UnknownReference(
-                where, f"no checkpoint of job {job.id} in the band {band}; its steps: {steps}"
+                list(loc), f"job {job.id} is {job.state}; its output exists once it succeeded"
             )
-        paths = []
-        for c in chosen:
-            path = home / "artifacts" / "checkpoints" / f"{c.id}.pt"
-            _write(path, c.data)
-            paths.append(str(path))
-        out[field] = paths
-    return out
+        return None
+    band_loc = (*loc[:-1], ref.checkpoints_within)
+    band = _band(_get(config, band_loc))
+    rows = s.scalars(
+        select(Checkpoint).where(Checkpoint.job_id == job.id).order_by(Checkpoint.step)
+    ).all()
+    chosen = [c for c in rows if band is None or band[0] <= c.step <= band[1]]
+    if not chosen:
+        steps = ", ".join(str(c.step) for c in rows) or "none"
+        where = band_loc if band and rows else loc
+        raise UnknownReference(
+            list(where), f"no checkpoint of job {job.id} in the band {band}; its steps: {steps}"
+        )
+    paths = []
+    for c in chosen:
+        path = home / "artifacts" / "checkpoints" / f"{c.id}.pt"
+        _write(path, c.data)
+        paths.append(str(path))
+    return paths
 
 
 def _job_of_kind(s: Session, loc: list, job_id: int, needed: str) -> Job:
@@ -217,17 +279,3 @@ def _job_of_kind(s: Session, loc: list, job_id: int, needed: str) -> Job:
             loc, f"job {job.id} is a {job.kind!r} job; {field} needs a {needed!r} job"
         )
     return job
-
-
-def _check_source_kind(s: Session, loc: list, value: Any, needed: str) -> None:
-    """A `job:ID` or `checkpoint:ID` in a list of inputs must be of a job of kind `needed`."""
-    m = REFERENCE.match(value) if isinstance(value, str) else None
-    if m is None or m.group(1) not in ("job", "checkpoint"):
-        return  # a path or a policy: the config model and `resolve` judge it
-    if m.group(1) == "job":
-        if m.group(2).isdigit():  # (otherwise `resolve` names the malformed id)
-            _job_of_kind(s, loc, int(m.group(2)), needed)
-        return
-    owner = s.scalar(select(Checkpoint.job_id).where(Checkpoint.id == m.group(2)))
-    if owner is not None:  # (an unknown checkpoint: `resolve` names it)
-        _job_of_kind(s, loc, owner, needed)

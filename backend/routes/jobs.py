@@ -71,9 +71,8 @@ def validated_config(
         msg = f"unknown job kind {kind!r}; known kinds: {', '.join(kinds)}"
         raise HTTPException(422, [{"loc": ["body", "kind"], "msg": msg, "type": "value_error"}])
     try:
-        config = references.resolve_stage_inputs(s, settings.home, kind, config)
         config = references.resolve(
-            s, settings.home, config, allow_paths=settings.server_paths_allowed
+            s, settings.home, config, kind, allow_paths=settings.server_paths_allowed
         )
     except references.UnknownReference as e:
         loc = ["body", "config", *e.loc]

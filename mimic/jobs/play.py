@@ -9,12 +9,13 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from mimic.errors import ConfigError
 from mimic.learn.config import MAX_SEED, existing_source
+from mimic.references import PolicyReference
 
 
 class PlayConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    source: str = Field(
+    source: PolicyReference = Field(
         max_length=4096,
         description="a shipped policy (policy:NAME), a training run directory or a checkpoint",
     )

@@ -4,12 +4,15 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from mimic.errors import ConfigError
 from mimic.motion.library import motion_path, validated_motion_name
+from mimic.references import MotionReference
 
 
 class RenderConfig(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    motion: str = Field(description="shipped clip name (walk, spinkick...) or a clip file path")
+    motion: MotionReference = Field(
+        description="shipped clip name (walk, spinkick...) or a clip file path"
+    )
     seconds: float = Field(5.0, gt=0, le=600, description="length of the video")
     width: int = Field(480, ge=16, le=1920, multiple_of=2)
     height: int = Field(480, ge=16, le=1080, multiple_of=2)

@@ -29,6 +29,7 @@ from pydantic import (
 from mimic.errors import field_error
 from mimic.learn.env_config import AMP_ENV_IDS, STORED, EnvConfig, HumanoidOptions
 from mimic.learn.memory import MAX_JOB_MEMORY_VAR, max_job_memory_bytes, memory_estimate
+from mimic.references import PolicyReference
 from mimic.strict_config import StrictModel as _Strict
 
 # Upper bounds on sizes: far above what a run on one machine uses (DeepMimic: 4096 samples per
@@ -173,7 +174,7 @@ class ExpertConfig(_Strict):
         description="checkpoint: roll out a trained policy (run dir or .pt); dataset: an .npz "
         "with obs, actions (and next_obs); linear: a = gain @ obs + bias + noise"
     )
-    path: str | None = Field(
+    path: PolicyReference | None = Field(
         None, max_length=4096, description="run dir / checkpoint / .npz for those sources"
     )
     gain: list[Annotated[list[float], Field(max_length=4096)]] | None = Field(None, max_length=4096)
@@ -307,7 +308,7 @@ class WarmStartConfig(_Strict):
     actor stays fixed while the new critic fits the policy's returns, so the first policy
     steps do not follow the advantages of an untrained critic."""
 
-    policy: str = Field(
+    policy: PolicyReference = Field(
         ..., max_length=4096, description="policy file, run directory or checkpoint"
     )
     critic_iterations: int = Field(10, ge=0, le=1_000_000)
@@ -423,7 +424,7 @@ class EvaluateConfig(_Strict):
     """The `evaluate` job: a deterministic policy for K episodes (the metrics of
     docs/deepmimic-reference.md §11)."""
 
-    source: str = Field(
+    source: PolicyReference = Field(
         max_length=4096,
         description="a training run directory, a checkpoint file or a shipped policy (policy:NAME)",
     )

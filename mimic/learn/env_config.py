@@ -30,6 +30,7 @@ from mimic.characters.mjcf import (
 )
 from mimic.errors import field_error, prefixed
 from mimic.motion.library import validated_motion_name
+from mimic.references import MotionReference
 from mimic.strict_config import StrictModel as _Strict
 
 IMITATE_ID = "mimic/HumanoidImitate-v0"
@@ -107,7 +108,7 @@ class EnvOptions(_Strict):
 class HumanoidOptions(EnvOptions):
     """Options every humanoid env takes (mimic/envs/base.py, mimic/envs/README.md)."""
 
-    motion: str = Field(
+    motion: MotionReference = Field(
         "walk",
         max_length=4096,
         description="shipped clip (walk, spinkick, ...), upload:NAME, or a clip file path",
@@ -185,7 +186,7 @@ class AMPOptions(HumanoidOptions):
 
 
 class HeadingAMPOptions(HumanoidOptions):
-    motion: str = Field(
+    motion: MotionReference = Field(
         "run", max_length=4096, description=HumanoidOptions.model_fields["motion"].description
     )
     episode_metrics: bool = Field(False, description="DeepMimic has no DTW test in task scenes")

@@ -2,11 +2,12 @@
 
 Torch- and MuJoCo-free, so the API validates submissions with them. A stage names an
 earlier stage's output by path (CLI) or by `job:ID` (service; the API resolves it to the
-job's stored file). Defaults follow the thesis (docs/offline/README.md) where it
-gives a number; deviations are noted on their fields.
+job's stored file); those fields are typed `JobOutput(kind=...)` (mimic/references.py): the
+kind of job whose output they take, checked by the API at submit. Defaults follow the thesis
+(docs/offline/README.md) where it gives a number; deviations are noted on their fields.
 """
 
-from typing import Literal
+from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
@@ -18,6 +19,7 @@ from mimic.learn.memory import (
     max_job_memory_bytes,
     mlp_parameters,
 )
+from mimic.references import JobOutput
 from mimic.strict_config import StrictModel as _Strict
 
 # Upper bounds, as the training config's (mimic/learn/config.py): far above what a study on one
@@ -55,20 +57,18 @@ def _policy_needs(policy, batch: tuple[str, ...], rows: int) -> dict[tuple[str, 
     }
 
 
-# Which earlier job kind each input field must name (checked at submit by the API).
-STAGE_INPUTS: dict[str, dict[str, str]] = {
-    "dataset": {"behaviour": "train"},
-    "dynamics": {"dataset": "dataset"},
-    "milo": {"dataset": "dataset", "dynamics": "dynamics"},
-    "bc": {"dataset": "dataset"},
-}
+# Inputs: the output of an earlier job of the kind named (mimic/references.py). A behaviour
+# policy's `job:ID` (a train job) stands for its checkpoints inside `iterations`.
+BehaviourInput = Annotated[str, JobOutput(kind="train", checkpoints_within="iterations")]
+DatasetInput = Annotated[str, JobOutput(kind="dataset")]
+DynamicsInput = Annotated[str, JobOutput(kind="dynamics")]
 
 
 class DatasetConfig(_Strict):
     """Behaviour dataset (docs/offline/README.md §1): per-checkpoint statistics, then (s, a, s')
     transitions from the checkpoints inside the bands, to a target size."""
 
-    behaviour: str | list[str] = Field(
+    behaviour: BehaviourInput | list[BehaviourInput] = Field(
         description="the behaviour policies: a train run directory (all its checkpoints), a "
         "checkpoint or shipped policy file, a list of those, or job:ID of a train job (the API "
         "turns it into that job's checkpoint files)"
@@ -121,7 +121,7 @@ class DatasetConfig(_Strict):
 class DynamicsConfig(_Strict):
     """Dynamics ensemble (docs/offline/README.md §3: Table 6.2 defaults)."""
 
-    dataset: str = Field(description="dataset file (.pt), Minari directory, or job:ID")
+    dataset: DatasetInput = Field(description="dataset file (.pt), Minari directory, or job:ID")
     ensemble_size: int = Field(4, ge=2, le=16, description="N models (>= 2 for the bonus)")
     hidden: Hidden = Field([512, 512, 512, 512])
     lr: float = Field(1e-4, gt=0, le=1.0, description="Adam")
@@ -187,8 +187,8 @@ class CostDiscriminatorConfig(_Strict):
 class MiloConfig(_Strict):
     """MILO from observations (docs/offline/README.md §5)."""
 
-    dataset: str = Field(description="behaviour dataset (.pt / Minari dir / job:ID)")
-    dynamics: str = Field(description="dynamics ensemble (.pt / job:ID)")
+    dataset: DatasetInput = Field(description="behaviour dataset (.pt / Minari dir / job:ID)")
+    dynamics: DynamicsInput = Field(description="dynamics ensemble (.pt / job:ID)")
     expert: ExpertSetConfig = Field(default_factory=ExpertSetConfig)
     discriminator: CostDiscriminatorConfig = Field(default_factory=CostDiscriminatorConfig)
     penalty: float = Field(
@@ -235,7 +235,7 @@ class MiloConfig(_Strict):
 class BCStageConfig(_Strict):
     """Behaviour cloning on a behaviour dataset (docs/offline/README.md §1)."""
 
-    dataset: str = Field(description="behaviour dataset (.pt / Minari dir / job:ID)")
+    dataset: DatasetInput = Field(description="behaviour dataset (.pt / Minari dir / job:ID)")
     policy: PolicyConfig = Field(
         default_factory=lambda: PolicyConfig(hidden=[256, 256], value_hidden=[8], learn_std=True)
     )
