@@ -57,6 +57,15 @@ def _has_display() -> bool:
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
+def dtw_frontier(state: Mapping[str, Any]) -> np.ndarray:
+    """The (2, k+2) DTW frontier (row, column) of a get_state() dict; states saved before
+    the frontier (checkpoints of older runs) hold the whole table D[:k+2, :k+2] as "dtw"."""
+    if "dtw_frontier" in state:
+        return np.asarray(state["dtw_frontier"], dtype=float)
+    table = np.asarray(state["dtw"], dtype=float)
+    return np.stack([table[-1, :], table[:, -1]])
+
+
 class HumanoidEnv(gym.Env, EzPickle):
     # "human" (MuJoCo's viewer window) is offered only where there is a display to open it on.
     metadata = {
@@ -176,9 +185,9 @@ class HumanoidEnv(gym.Env, EzPickle):
             dtype=np.float32,
         )
         self._dtw_size = buffer_size(self.horizon, self.control_hz)
-        # the episode's running DTW (step_kernel.dtw_append): D and both pose-sample series
-        self._dtw = np.full((self.horizon_steps + 2, self.horizon_steps + 2), np.inf)
-        self._dtw[0, 0] = 0.0
+        # the episode's running DTW (step_kernel.dtw_append): the frontier row and column of
+        # its table D, and both pose-sample series
+        self._dtw = np.full((2, self.horizon_steps + 2), np.inf)
         self._dtw_samples = np.zeros((2, self.horizon_steps + 1, sk.num_joints, 3))
         # per step: AMP blocks of this and the previous state, imitation error terms
         block = POSE_BLOCK + VEL_BLOCK
@@ -319,7 +328,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         info.update(terms)
         if (terminated or truncated) and self.episode_metrics:
             n = self._k + 1  # samples, the reset's included
-            info["dtw_cost"] = float(self._dtw[n, n]) + MISSING_STEP_COST * max(
+            info["dtw_cost"] = float(self._dtw[0, n]) + MISSING_STEP_COST * max(
                 0, self._dtw_size - n
             )
             info["pose_error"] = self._aligned_cost / n
@@ -347,7 +356,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         if self._k == 0:
             self._aligned_cost = 0.0
         cost = step_kernel.dtw_append(
-            self._dtw, self._dtw_samples[0], self._dtw_samples[1], self._k,
+            self._dtw[0], self._dtw[1], self._dtw_samples[0], self._dtw_samples[1], self._k,
             self._sim.joint_pos, self._ref.row(self._k), self._offset,
         )  # fmt: skip
         self._aligned_cost += cost
@@ -409,7 +418,7 @@ class HumanoidEnv(gym.Env, EzPickle):
             **self._task_state(),
         }
         if self.episode_metrics:
-            state["dtw"] = self._dtw[: k + 2, : k + 2].copy()
+            state["dtw_frontier"] = self._dtw[:, : k + 2].copy()
             state["dtw_samples"] = self._dtw_samples[:, : k + 1].copy()
             state["aligned_cost"] = self._aligned_cost
         return state
@@ -430,7 +439,7 @@ class HumanoidEnv(gym.Env, EzPickle):
         self._amp_prev_heading = float(state["amp_prev_heading"])
         if self.episode_metrics:
             n = self._k + 2
-            self._dtw[:n, :n] = state["dtw"]
+            self._dtw[:, :n] = dtw_frontier(state)
             self._dtw_samples[:, : n - 1] = state["dtw_samples"]
             self._aligned_cost = float(state["aligned_cost"])
         self._set_task_state(state)

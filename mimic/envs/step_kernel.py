@@ -301,27 +301,42 @@ def _pose_sample(joints, height_offset, out):
 
 
 @njit(cache=True)
-def dtw_append(d, sim_samples, ref_samples, k, sim_joints, ref, offset):
-    """Add step k's pose samples to the running DTW of the episode (mimic.eval.dtw):
-    column k+1 (earlier simulated samples against the new reference one), then row k+1 (the
-    new simulated sample against every reference one). D's row and column 0 stay as set once:
-    D[0, 0] = 0, the rest ∞. Returns the time-aligned frame cost of step k."""
+def dtw_append(row, col, sim_samples, ref_samples, k, sim_joints, ref, offset):
+    """Add step k's pose samples to the running DTW of the episode (mimic.eval.dtw), kept as
+    its frontier: on entry row[j] = D[k, j] and col[i] = D[i, k] (j, i ≤ k), on return
+    row[j] = D[k+1, j] and col[i] = D[i, k+1] (j, i ≤ k+1), so D[n, n] = row[n] after the
+    n-th sample. Column k+1 first (earlier simulated samples against the new reference one),
+    then row k+1 (the new simulated sample against every reference one), the recursion
+    D[i, j] = c(i-1, j-1) + min(D[i-1, j-1], D[i-1, j], D[i, j-1]) with D[0, 0] = 0 and the
+    rest of row and column 0 ∞. Each step reads and writes two contiguous vectors instead of
+    a column and a row of the whole table (strided, (T+2)² numbers per env). Returns the
+    time-aligned frame cost of step k."""
     n = sim_joints.shape[0]
     _pose_sample(sim_joints, 0.0, sim_samples[k])
     _pose_sample(
         ref[REF_JOINT_POS : REF_JOINT_POS + 3 * n].reshape(n, 3), offset[1], ref_samples[k]
     )
-    up = np.inf
+    if k == 0:
+        row[0] = col[0] = 0.0  # D[0, 0]
+    up, old = np.inf, col[0]  # D[0, k+1]; D[0, k]
     for i in range(k):
-        up = _frame_cost(sim_samples[i], ref_samples[k]) + min(d[i, k], d[i + 1, k], up)
-        d[i + 1, k + 1] = up
-    left = np.inf
+        nxt = col[i + 1]  # D[i+1, k]
+        up = _frame_cost(sim_samples[i], ref_samples[k]) + min(old, nxt, up)
+        col[i + 1] = up  # D[i+1, k+1]
+        old = nxt
+    col[0] = np.inf  # D[0, k+1]
+    row[k + 1] = col[k]  # D[k, k+1], from the column just made
+    left, old = np.inf, row[0]  # D[k+1, 0]; D[k, 0]
     aligned = 0.0
     for j in range(k + 1):
+        nxt = row[j + 1]  # D[k, j+1]
         c = _frame_cost(sim_samples[k], ref_samples[j])
-        left = c + min(d[k, j], d[k, j + 1], left)
-        d[k + 1, j + 1] = left
+        left = c + min(old, nxt, left)
+        row[j + 1] = left  # D[k+1, j+1]
+        old = nxt
         aligned = c
+    row[0] = np.inf  # D[k+1, 0]
+    col[k + 1] = row[k + 1]  # D[k+1, k+1]
     return aligned
 
 

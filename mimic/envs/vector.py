@@ -97,8 +97,7 @@ class HumanoidVectorEnv(VectorEnv):
         h = e.horizon_steps
         self._metrics = e.episode_metrics
         if self._metrics:
-            self._dtw = np.full((n, h + 2, h + 2), np.inf)
-            self._dtw[:, 0, 0] = 0.0
+            self._dtw = np.full((n, 2, h + 2), np.inf)  # per slot: the frontier row, column
             self._dtw_samples = np.zeros((n, 2, h + 1, j, 3))
             self._aligned = np.zeros(n)
         self._all = np.arange(n)
@@ -174,7 +173,7 @@ class HumanoidVectorEnv(VectorEnv):
         self.misc[i] = e._sim.misc  # the COM the next step's task reward starts from
         if self._metrics:
             m = state["k"] + 2
-            self._dtw[i, :m, :m] = state["dtw"]
+            self._dtw[i, :, :m] = state["dtw_frontier"]
             self._dtw_samples[i, :, : m - 1] = state["dtw_samples"]
             self._aligned[i] = state["aligned_cost"]
         self._load_task(i, state)
@@ -203,7 +202,7 @@ class HumanoidVectorEnv(VectorEnv):
             **self._task_state(i),
         }
         if self._metrics:
-            state["dtw"] = self._dtw[i, : k + 2, : k + 2].copy()
+            state["dtw_frontier"] = self._dtw[i, :, : k + 2].copy()
             state["dtw_samples"] = self._dtw_samples[i, :, : k + 1].copy()
             state["aligned_cost"] = float(self._aligned[i])
         return state
@@ -389,7 +388,7 @@ class HumanoidVectorEnv(VectorEnv):
             infos[key], infos[f"_{key}"] = kept, stepped & ~ended  # the resets fill these in
         if self._metrics:  # the episode metrics of the ended slots (HumanoidEnv.step)
             n = self._k + 1
-            d = self._dtw[np.arange(self.num_envs), n, n]
+            d = self._dtw[np.arange(self.num_envs), 0, n]
             missing = MISSING_STEP_COST * np.maximum(0, self.engine._dtw_size - n)
             final["dtw_cost"] = np.where(ended, d + missing, 0.0)
             final["pose_error"] = np.where(ended, self._aligned / n, 0.0)

@@ -83,9 +83,11 @@ def imitation_errors(
 
 @njit(cache=True)
 def dtw_steps(ids, dtw, samples, k, joint_pos, rows, offset, aligned, cost):
-    """Step k[r]'s pose samples into slot ids[r]'s running DTW; cost[r] = its frame cost."""
+    """Step k[r]'s pose samples into slot ids[r]'s running DTW (dtw[i]: its frontier row
+    and column, step_kernel.dtw_append); cost[r] = its frame cost."""
     for r, i in enumerate(ids):
         cost[r] = sk.dtw_append(
-            dtw[i], samples[i, 0], samples[i, 1], k[r], joint_pos[i], rows[r], offset[i]
-        )
+            dtw[i, 0], dtw[i, 1], samples[i, 0], samples[i, 1], k[r], joint_pos[i], rows[r],
+            offset[i],
+        )  # fmt: skip
         aligned[i] += cost[r]

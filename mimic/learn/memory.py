@@ -6,7 +6,8 @@ Counted, in bytes, each under the config field that sets it:
   batch      one iteration's samples, 4 bytes per number of (obs, next obs, action, AMP features),
              and one forward pass of the batch through the widest hidden layer
   replay     AMP's expert and agent buffers, 226 float32 per row
-  episode    each humanoid env's running DTW table (ceil(horizon·control_hz) + 2)² float64, for
+  episode    each humanoid env's running DTW: per step of ceil(horizon·control_hz) + 2, the
+             frontier's row and column and both pose samples (15 joints × 3), float64, for
              every rollout env and the evaluation env
 What is not counted (the interpreter, torch, MuJoCo's model and data, expert demonstrations)
 only adds to it, so a config refused here cannot run within the limit.
@@ -18,6 +19,7 @@ import os
 from mimic.learn.env_config import AMP_ID, HEADING_AMP_ID, IMITATE_ID, HumanoidOptions
 
 MAX_JOB_MEMORY_VAR = "MIMICLAB_MAX_JOB_MEMORY_MB"
+HUMANOID_JOINTS = 15  # humanoid3d's joints (mimic/characters/data), the DTW's pose samples
 DEFAULT_MAX_JOB_MEMORY_MB = 8192
 AMP_FEATURES = 226
 # (observation, action) sizes of MimicLab's envs (mimic/envs/README.md); other envs count as 1
@@ -60,5 +62,6 @@ def memory_estimate(cfg) -> dict[tuple[str, ...], int]:
         out[("rollout", "samples_per_iter")] = 4 * cfg.rollout.samples_per_iter * (row + widest)
         if isinstance(cfg.env.kwargs, HumanoidOptions) and cfg.env.kwargs.episode_metrics:
             steps = math.ceil(cfg.env.kwargs.horizon * cfg.env.kwargs.control_hz) + 2
-            out[("env", "kwargs", "horizon")] = 8 * steps * steps * (cfg.rollout.num_envs + 1)
+            per_step = 2 + 2 * HUMANOID_JOINTS * 3
+            out[("env", "kwargs", "horizon")] = 8 * steps * per_step * (cfg.rollout.num_envs + 1)
     return out

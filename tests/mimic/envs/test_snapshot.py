@@ -38,3 +38,39 @@ def test_restored_episode_continues_identically(env_id):
         assert g[1:4] == w[1:4]
         np.testing.assert_array_equal(g[4], w[4])
         assert g[5] == w[5]  # the episode's DTW cost at its end, too
+
+
+def _whole_table(samples: np.ndarray, k: int) -> np.ndarray:
+    """D[:k+2, :k+2] of the episode's DTW as states held it before the frontier, computed
+    cell by cell with the env's own frame cost (the same arithmetic)."""
+    from mimic.envs.step_kernel import _frame_cost
+
+    n = k + 2
+    d = np.full((n, n), np.inf)
+    d[0, 0] = 0.0
+    for i in range(1, n):
+        for j in range(1, n):
+            c = _frame_cost(samples[0, i - 1], samples[1, j - 1])
+            d[i, j] = c + min(d[i - 1, j - 1], d[i - 1, j], d[i, j - 1])
+    return d
+
+
+def test_a_state_saved_with_the_whole_dtw_table_continues_identically():
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-0.2, 0.2, size=(60, 28)).astype(np.float32)
+    env = gym.make(IMITATE_ID, motion="walk", horizon=1.5)
+    env.reset(seed=5)
+    steps(env, actions[:25])
+    snapshot = get_env_state(env)
+    want = steps(env, actions[25:])
+
+    old = dict(snapshot["env"])
+    frontier = old.pop("dtw_frontier")
+    old["dtw"] = _whole_table(old["dtw_samples"], old["k"])
+    np.testing.assert_array_equal(old["dtw"][-1], frontier[0])  # the frontier is its edges
+    np.testing.assert_array_equal(old["dtw"][:, -1], frontier[1])
+    other = gym.make(IMITATE_ID, motion="walk", horizon=1.5)
+    other.reset(seed=0)
+    set_env_state(other, {**snapshot, "env": old})
+    got = steps(other, actions[25:])
+    assert [g[5] for g in got] == [w[5] for w in want] and want[-1][5] is not None

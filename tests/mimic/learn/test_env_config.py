@@ -118,9 +118,11 @@ def test_memory_estimate_refuses_what_cannot_fit(monkeypatch):
     amp = {"env": {"id": mimic.envs.AMP_ID}, "algo": {"name": "amp", "expert_buffer": 10**7}}
     ((loc, msg),) = errors(amp)
     assert loc == ("algo", "expert_buffer")
-    long = {"env": {"id": mimic.envs.IMITATE_ID, "kwargs": {"horizon": 600}}}
-    assert errors(long)[0][0] == ("env", "kwargs", "horizon")  # 8 running DTW tables of 2.6 GB
-    TrainConfig.model_validate({**long, "env": {**long["env"], "kwargs": {"horizon": 600,
+    # 1,025 envs' running DTWs of an hour each: 108,002 steps × 736 bytes, 76 GiB
+    long = {"env": {"id": mimic.envs.IMITATE_ID, "kwargs": {"horizon": 3600}},
+            "rollout": {"num_envs": 1024, "samples_per_iter": 4096}}  # fmt: skip
+    assert errors(long)[0][0] == ("env", "kwargs", "horizon")
+    TrainConfig.model_validate({**long, "env": {**long["env"], "kwargs": {"horizon": 3600,
                                 "episode_metrics": False}}})  # fmt: skip
     monkeypatch.setenv("MIMICLAB_MAX_JOB_MEMORY_MB", "100000")
     TrainConfig.model_validate(wide)
