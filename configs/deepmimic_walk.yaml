@@ -1,7 +1,11 @@
 # DeepMimic: PPO on the imitate env, walk clip (docs/deepmimic-reference.md §10).
 # Deviations: Adam step sizes (original: momentum SGD 2e-6 / 5e-4 on 16 MPI workers); a
 # fixed 20 s horizon (the original anneals it from 0.5 s to 20 s over 32 M samples, a budget
-# far beyond a two-hour run); a wall-clock limit of two hours.
+# far beyond what these runs spend); a budget of 20 M samples instead of a wall-clock limit.
+# Expected on two quiet cores: 20 M samples at 1,800-2,300 samples/s end to end, about 2.5-3 h
+# with evaluations. policies/walk.pt met the walk goal at 18.5 M samples, over two runs of
+# earlier versions of this recipe (policies/README.md); this file as it stands has not yet been
+# carried from scratch to the goal.
 env:
   id: mimic/HumanoidImitate-v0
   kwargs: {motion: walk, horizon: 20.0}
@@ -44,7 +48,7 @@ rollout:
 # machine that other work keeps busy its threads wait on each other: set 1 there
 torch_threads: 2
 iterations: 100000
-max_wall_time_s: 7200
+max_samples: 20.0e+6
 checkpoint_every: 25
 eval_every: 100
 eval_episodes: 4
