@@ -19,8 +19,7 @@ from sqlalchemy import String, cast, func, or_, select
 from sqlalchemy.orm import defer
 
 from backend.deps import AppSettings, DbSession, job_or_404
-from backend.metricstore import ROLLUP_WIDTHS
-from backend.models import Job, Metric, MetricRollup
+from backend.models import Job, Metric
 from backend.routes.jobs import job_out
 from backend.schemas import INT32_MAX, JobState, JobSummary, Progress, RowId, Text
 from mimic.runs.rundir import RunDir
@@ -52,10 +51,6 @@ class JobTable(BaseModel):
 
 class MetricCursor(BaseModel):
     last_id: int = Field(description="the newest metric row id of the job (0: none yet)")
-
-
-class SeriesNames(BaseModel):
-    names: list[str]
 
 
 class EvalRecord(BaseModel):
@@ -137,20 +132,6 @@ def job_table(
         fields = {k: out[k] for k in JobRow.model_fields if k in out}
         items.append(JobRow(**fields, motion=motion_name(motion)))
     return JobTable(items=items, total=total, counts=counts, kinds=kinds)
-
-
-@router.get("/jobs/{job_id}/metrics/series")
-def series_names(job_id: RowId, s: DbSession) -> SeriesNames:
-    """The job's metric names, read off the widest rollups (every stored row is rolled up):
-    a few rows per series, where /metric-names counts all of a long run's millions."""
-    job_or_404(s, job_id)
-    names = s.scalars(
-        select(MetricRollup.name)
-        .where(MetricRollup.job_id == job_id, MetricRollup.width == ROLLUP_WIDTHS[-1])
-        .distinct()
-        .order_by(MetricRollup.name)
-    )
-    return SeriesNames(names=list(names))
 
 
 @router.get("/jobs/{job_id}/metrics/cursor")

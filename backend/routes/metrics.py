@@ -18,7 +18,8 @@ from backend.auth import require_token
 from backend.db import Database
 from backend.deps import AppSettings, DbSession, job_or_404
 from backend.downsample import read_series
-from backend.models import TERMINAL_STATES, Metric
+from backend.metricstore import ROLLUP_WIDTHS
+from backend.models import TERMINAL_STATES, Metric, MetricRollup
 from backend.schemas import INT64, MetricNameOut, MetricsOut, RowId
 from backend.streams import (
     STREAM_BATCH,
@@ -44,14 +45,21 @@ def parse_names(names: str | None) -> list[str] | None:
 
 @router.get("/jobs/{job_id}/metric-names")
 def metric_names(job_id: RowId, s: DbSession) -> list[MetricNameOut]:
+    """The job's series: name, points and last step. Names and counts are read off the widest
+    rollups (every stored row is rolled up: a few rows per series where counting the rows
+    would read a long run's millions), the last step through the (job, name, step) index."""
     job_or_404(s, job_id)
-    rows = s.execute(
-        select(Metric.name, func.count(), func.max(Metric.step))
-        .where(Metric.job_id == job_id)
-        .group_by(Metric.name)
-        .order_by(Metric.name)
+    counts = s.execute(
+        select(MetricRollup.name, func.sum(MetricRollup.count))
+        .where(MetricRollup.job_id == job_id, MetricRollup.width == ROLLUP_WIDTHS[-1])
+        .group_by(MetricRollup.name)
+        .order_by(MetricRollup.name)
     ).all()
-    return [MetricNameOut(name=n, count=c, last_step=m) for n, c, m in rows]
+    last = select(func.max(Metric.step)).where(Metric.job_id == job_id)
+    return [
+        MetricNameOut(name=n, count=c, last_step=s.scalar(last.where(Metric.name == n)))
+        for n, c in counts
+    ]
 
 
 @router.get("/jobs/{job_id}/metrics")

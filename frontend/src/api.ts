@@ -277,9 +277,9 @@ export async function download(path: string, filename: string): Promise<void> {
   setTimeout(() => URL.revokeObjectURL(url), 10_000);
 }
 
-/** The job's metric names (read off the rollups: cheap however long the run). */
+/** The job's metric names (the API reads them off the rollups: cheap however long the run). */
 export async function seriesNames(jobId: number): Promise<string[]> {
-  return (await get<{ names: string[] }>(`/api/jobs/${jobId}/metrics/series`)).names;
+  return (await get<{ name: string }[]>(`/api/jobs/${jobId}/metric-names`)).map((m) => m.name);
 }
 
 /** The named series at most maxPoints each, asked for in parallel batches (the API takes up to

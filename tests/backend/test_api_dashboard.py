@@ -3,8 +3,11 @@ a run's evaluation records (SQLite and PostgreSQL)."""
 
 import json
 
+from sqlalchemy import delete
+
 from backend import lifecycle
 from backend.metricstore import insert_metrics
+from backend.models import MetricRollup
 
 
 def add_job(svc, kind: str, config: dict, name: str | None = None, state: str = "queued") -> int:
@@ -69,20 +72,29 @@ def test_metric_cursor_is_the_newest_row_id(service):
     assert service.get("/api/jobs/999/metrics/cursor").status_code == 404
 
 
-def test_series_names_come_from_the_rollups(service):
+def test_metric_names_come_from_the_rollups(service):
     job_id = add_job(service, "synthetic", {}, state="running")
-    assert service.get(f"/api/jobs/{job_id}/metrics/series").json() == {"names": []}
+    assert service.get(f"/api/jobs/{job_id}/metric-names").json() == []
     rows = [
         {"job_id": job_id, "name": name, "step": k, "wall_time": 0.0, "value": 1.0}
         for k in (1, 5000, 9000)
         for name in ("loss", "kl", "reward/pose")
     ]
     insert_metrics(service.db, rows)
-    names = service.get(f"/api/jobs/{job_id}/metrics/series").json()["names"]
-    assert names == sorted(
-        m["name"] for m in service.get(f"/api/jobs/{job_id}/metric-names").json()
-    )
-    assert names == ["kl", "loss", "reward/pose"]
+    insert_metrics(service.db, [{**rows[0], "step": 9001}])  # one more point of "loss"
+    got = service.get(f"/api/jobs/{job_id}/metric-names").json()
+    assert got == [
+        {"name": "kl", "count": 3, "last_step": 9000},
+        {"name": "loss", "count": 4, "last_step": 9001},
+        {"name": "reward/pose", "count": 3, "last_step": 9000},
+    ]
+    with service.db.session() as s:  # what the list is read from: the widest rollups
+        s.execute(delete(MetricRollup).where(MetricRollup.name == "kl"))
+    assert [m["name"] for m in service.get(f"/api/jobs/{job_id}/metric-names").json()] == [
+        "loss",
+        "reward/pose",
+    ]
+    assert service.get("/api/jobs/999/metric-names").status_code == 404
 
 
 def test_evaluation_records_are_read_from_the_run(service):
