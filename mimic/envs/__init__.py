@@ -14,6 +14,7 @@ See README.md in this folder for the observation, action, physics, resets and in
 
 from gymnasium.envs.registration import register, registry
 
+from mimic.env_ids import AMP_ID, HEADING_AMP_ID, IMITATE_ID, SIM_ENV_ID
 from mimic.envs.amp import HumanoidAMPEnv
 from mimic.envs.amp_features import (
     amp_features_at_times,
@@ -24,15 +25,11 @@ from mimic.envs.base import HumanoidEnv
 from mimic.envs.heading import HumanoidHeadingAMPEnv
 from mimic.envs.imitate import HumanoidImitateEnv
 
-IMITATE_ID = "mimic/HumanoidImitate-v0"
-AMP_ID = "mimic/HumanoidAMP-v0"
-HEADING_AMP_ID = "mimic/HumanoidHeadingAMP-v0"
-
 _ENTRY_POINTS = {
     IMITATE_ID: "mimic.envs.imitate:HumanoidImitateEnv",
     AMP_ID: "mimic.envs.amp:HumanoidAMPEnv",
     HEADING_AMP_ID: "mimic.envs.heading:HumanoidHeadingAMPEnv",
-    "mimic/SimEnv-v0": "mimic.offline.sim_env:SimEnv",  # a learned dynamics model (MILO)
+    SIM_ENV_ID: "mimic.offline.sim_env:SimEnv",  # a learned dynamics model (MILO)
 }
 # N characters in one process (vector.py): gymnasium.make_vec(ID, num_envs=N)
 _VECTOR_ENTRY_POINTS = {

@@ -12,6 +12,7 @@ import gymnasium as gym
 import numpy as np
 
 from mimic import quat
+from mimic.env_ids import IMITATE_ID
 from mimic.envs.action import ActionMap
 from mimic.motion.clip import load_motion
 
@@ -34,7 +35,7 @@ def open_loop_tracking(
     clip: str | os.PathLike, episodes: int = 2, horizon: float = 3.0, seed: int = 0
 ) -> dict[str, float]:
     motion = load_motion(clip)
-    env = gym.make("mimic/HumanoidImitate-v0", motion=str(clip), horizon=horizon)
+    env = gym.make(IMITATE_ID, motion=str(clip), horizon=horizon)
     u = env.unwrapped
     actions = ActionMap(motion.skeleton)
     rng = np.random.default_rng(seed)

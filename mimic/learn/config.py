@@ -26,8 +26,9 @@ from pydantic import (
     model_validator,
 )
 
+from mimic.env_ids import AMP_ENV_IDS
 from mimic.errors import field_error
-from mimic.learn.env_config import AMP_ENV_IDS, STORED, EnvConfig, HumanoidOptions
+from mimic.learn.env_config import STORED, EnvConfig, HumanoidOptions
 from mimic.learn.memory import MAX_JOB_MEMORY_VAR, max_job_memory_bytes, memory_estimate
 from mimic.references import PolicyReference
 from mimic.strict_config import StrictModel as _Strict

@@ -28,15 +28,11 @@ from mimic.characters.mjcf import (
     TIMESTEP,
     contact_params,
 )
+from mimic.env_ids import AMP_ID, HEADING_AMP_ID, IMITATE_ID, SIM_ENV_ID
 from mimic.errors import field_error, prefixed
 from mimic.motion.library import validated_motion_name
 from mimic.references import MotionReference
 from mimic.strict_config import StrictModel as _Strict
-
-IMITATE_ID = "mimic/HumanoidImitate-v0"
-AMP_ID = "mimic/HumanoidAMP-v0"
-HEADING_AMP_ID = "mimic/HumanoidHeadingAMP-v0"
-AMP_ENV_IDS = (AMP_ID, HEADING_AMP_ID)
 
 _MUJOCO_TASKS = [
     "Ant", "HalfCheetah", "Hopper", "Humanoid", "HumanoidStandup", "InvertedDoublePendulum",
@@ -222,7 +218,7 @@ OPTIONS: dict[str, type[EnvOptions]] = {
 
 
 # made by the engine itself (MILO's learned model, mimic/offline), never named by a config
-ENGINE_ENV_IDS = frozenset(["mimic/SimEnv-v0"])
+ENGINE_ENV_IDS = frozenset([SIM_ENV_ID])
 
 
 def allowed(env_id: str) -> bool:

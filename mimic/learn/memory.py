@@ -16,7 +16,8 @@ only adds to it, so a config refused here cannot run within the limit.
 import math
 import os
 
-from mimic.learn.env_config import AMP_ID, HEADING_AMP_ID, IMITATE_ID, HumanoidOptions
+from mimic.env_ids import AMP_ID, HEADING_AMP_ID, IMITATE_ID
+from mimic.learn.env_config import HumanoidOptions
 
 MAX_JOB_MEMORY_VAR = "MIMICLAB_MAX_JOB_MEMORY_MB"
 HUMANOID_JOINTS = 15  # humanoid3d's joints (mimic/characters/data), the DTW's pose samples

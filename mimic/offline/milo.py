@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from mimic.env_ids import SIM_ENV_ID
 from mimic.learn.bc import gaussian_nll
 from mimic.learn.checkpoint import load_checkpoint, save_checkpoint
 from mimic.learn.env_factory import ActionScaling, deepmimic_action_units, make_env, space_dims
@@ -33,7 +34,6 @@ from mimic.offline.discriminators import NeuralCost, RFFCost, TransitionFeatures
 from mimic.offline.expert_set import expert_transitions
 from mimic.runs.rundir import RunDir
 
-SIM_ENV_ID = "mimic/SimEnv-v0"
 KIND = "milo"
 
 

@@ -10,9 +10,9 @@ import pytest
 import yaml
 from pydantic import BaseModel
 
+from mimic.env_ids import AMP_ID, HEADING_AMP_ID, IMITATE_ID
 from mimic.jobs import job_kinds
 from mimic.learn.config import EvaluateConfig, TrainConfig
-from mimic.learn.env_config import AMP_ID, HEADING_AMP_ID, IMITATE_ID
 from mimic.offline.config import BCStageConfig, DatasetConfig, DynamicsConfig, MiloConfig
 from mimic.references import JobOutput, MotionRef, PolicyRef, Reference, reference_fields
 
