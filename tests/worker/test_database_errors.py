@@ -14,8 +14,8 @@ from worker.ingest import finite_json
 from worker.supervisor import retry_db, unavailable
 
 
-def test_a_refused_value_is_raised_at_once(worker_pg_url):
-    db = Database(worker_pg_url)
+def test_a_refused_value_is_raised_at_once(migrated_pg_url):
+    db = Database(migrated_pg_url)
     calls = []
 
     def store_nan() -> None:
