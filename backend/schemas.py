@@ -301,3 +301,65 @@ class GroupCurve(BaseModel):
     center: list[float] = Field(description="mean or IQM across the runs")
     low: list[float] = Field(description="bootstrap 95 % confidence band")
     high: list[float]
+
+
+# -- the dashboard's (backend/routes/dashboard.py) and the policies page's ---------------
+
+
+class JobRow(BaseModel):
+    id: int
+    kind: str
+    name: str | None
+    experiment_id: int | None
+    state: str
+    cancel_requested: bool
+    attempts: int
+    max_attempts: int
+    progress: Progress
+    motion: str | None
+    created_at: datetime
+    run_s: float | None
+
+
+class JobTable(BaseModel):
+    items: list[JobRow]
+    total: int
+    counts: dict[str, int] = {}
+    kinds: list[str] = []
+
+
+class MetricCursor(BaseModel):
+    last_id: int = Field(description="the newest metric row id of the job (0: none yet)")
+
+
+class EvalRecord(BaseModel):
+    name: str
+    iteration: int | None
+    samples: int | None
+    summary: dict[str, float]
+
+
+class PolicyFigures(BaseModel):
+    """The sidecar evaluation's means (null where it did not measure one)."""
+
+    episodes: int | None = None
+    falls: int | None = Field(None, description="episodes that ended early (fell)")
+    success_rate: float | None = Field(None, description="PHC / ProtoMotions success, 0..1")
+    mpjpe_mm: float | None = Field(None, description="global mean per-joint position error")
+    pose_error: float | None = Field(None, description="DeepMimic pose error (m)")
+    dtw_cost: float | None = None
+    episode_length: float | None = Field(None, description="steps per episode")
+
+
+class PolicyOut(BaseModel):
+    name: str
+    reference: str = Field(description="how a job config names it: policy:NAME")
+    size_bytes: int
+    env_id: str | None = Field(description="the env it acts in (from the sidecar)")
+    metadata: dict[str, Any] | None = Field(
+        description="the sidecar policies/NAME.json as written (config, seed, samples, "
+        "wall-clock, evaluation); null when it is missing or unreadable"
+    )
+    problem: str | None = Field(None, description="why the metadata is missing")
+    figures: PolicyFigures = Field(default_factory=PolicyFigures)
+    clip: ClipOut | None = Field(None, description="the newest clip a play job made of it")

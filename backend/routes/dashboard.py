@@ -8,56 +8,31 @@ stays fast with many thousands of jobs.
 
 import json
 import re
-from datetime import datetime
 from pathlib import Path
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Query
 from fastapi import Path as PathParam
-from pydantic import BaseModel, Field
 from sqlalchemy import String, cast, func, or_, select
 from sqlalchemy.orm import defer
 
 from backend.deps import AppSettings, DbSession, job_or_404
 from backend.models import Job, Metric
 from backend.routes.jobs import job_out
-from backend.schemas import INT32_MAX, JobState, JobSummary, Progress, RowId, Text
+from backend.schemas import (
+    INT32_MAX,
+    EvalRecord,
+    JobRow,
+    JobState,
+    JobSummary,
+    JobTable,
+    MetricCursor,
+    RowId,
+    Text,
+)
 from mimic.runs.rundir import RunDir
 
 router = APIRouter(tags=["dashboard"])
-
-
-class JobRow(BaseModel):
-    id: int
-    kind: str
-    name: str | None
-    experiment_id: int | None
-    state: str
-    cancel_requested: bool
-    attempts: int
-    max_attempts: int
-    progress: Progress
-    motion: str | None
-    created_at: datetime
-    run_s: float | None
-
-
-class JobTable(BaseModel):
-    items: list[JobRow]
-    total: int
-    counts: dict[str, int] = {}
-    kinds: list[str] = []
-
-
-class MetricCursor(BaseModel):
-    last_id: int = Field(description="the newest metric row id of the job (0: none yet)")
-
-
-class EvalRecord(BaseModel):
-    name: str
-    iteration: int | None
-    samples: int | None
-    summary: dict[str, float]
 
 
 # The clip a job imitates or plays: `motion` of a render job, `env.kwargs.motion` of a

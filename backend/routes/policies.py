@@ -12,46 +12,19 @@ import json
 from typing import Any
 
 from fastapi import APIRouter
-from pydantic import BaseModel, Field
 from sqlalchemy import select
 
 from backend.deps import DbSession
 from backend.models import SUCCEEDED, Clip, Job
 from backend.references import shipped_policies
 from backend.routes.artifacts import clip_out
-from backend.schemas import ClipOut
+from backend.schemas import ClipOut, PolicyFigures, PolicyOut
 
 router = APIRouter(tags=["policies"])
 
 POLICY_FORMAT = "mimiclab-policy"
 MAX_SIDECAR_BYTES = 1 << 20
 PLAY_JOBS_SEARCHED = 500  # the newest succeeded play jobs looked through for clips
-
-
-class PolicyFigures(BaseModel):
-    """The sidecar evaluation's means (null where it did not measure one)."""
-
-    episodes: int | None = None
-    falls: int | None = Field(None, description="episodes that ended early (fell)")
-    success_rate: float | None = Field(None, description="PHC / ProtoMotions success, 0..1")
-    mpjpe_mm: float | None = Field(None, description="global mean per-joint position error")
-    pose_error: float | None = Field(None, description="DeepMimic pose error (m)")
-    dtw_cost: float | None = None
-    episode_length: float | None = Field(None, description="steps per episode")
-
-
-class PolicyOut(BaseModel):
-    name: str
-    reference: str = Field(description="how a job config names it: policy:NAME")
-    size_bytes: int
-    env_id: str | None = Field(description="the env it acts in (from the sidecar)")
-    metadata: dict[str, Any] | None = Field(
-        description="the sidecar policies/NAME.json as written (config, seed, samples, "
-        "wall-clock, evaluation); null when it is missing or unreadable"
-    )
-    problem: str | None = Field(None, description="why the metadata is missing")
-    figures: PolicyFigures = Field(default_factory=PolicyFigures)
-    clip: ClipOut | None = Field(None, description="the newest clip a play job made of it")
 
 
 def _mean(evaluation: dict, key: str) -> float | None:
