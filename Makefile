@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install run prereqs test lint bench frontend warp-parity
+.PHONY: install run prereqs test lint bench frontend warp-parity api-types
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -47,6 +47,13 @@ bench: install
 
 # MuJoCo Warp against MuJoCo C on the humanoid, on Warp's CPU device (the GPU path's physics
 # without a GPU; compiles Warp's kernels on first use, about 2 minutes here)
+# The dashboard's TypeScript types of the API, generated from its OpenAPI document (commit the
+# result; tests/backend/test_api_types.py fails when it no longer matches the API)
+api-types: install frontend/node_modules/.package-lock.json
+	$(BIN)/python -m backend.openapi frontend/openapi.json
+	cd frontend && npx --no-install openapi-typescript openapi.json -o src/api-types.ts
+	rm frontend/openapi.json
+
 warp-parity: install
 	$(BIN)/python -m pip install --quiet -e '.[gpu]'
 	$(BIN)/python bench/warp_parity.py

@@ -2,108 +2,35 @@
 // in the Authorization header: never in a URL the server would log).
 
 import { SseParser } from "./sse";
+import type { components } from "./api-types";
 import type { Point, Series } from "./series";
+
+// The API's response types are generated from its OpenAPI document into api-types.ts (`make
+// api-types`; tests/backend/test_api_types.py fails when they drift). The interfaces written out
+// below describe what the API leaves untyped: reports, sidecars and records it passes through.
+type Schemas = components["schemas"];
 
 const TOKEN_KEY = "mimiclab.token";
 
-export interface Progress {
-  done: number | null;
-  total: number | null;
-  unit: string | null;
-}
+export type Progress = Schemas["Progress"];
 
-export interface JobEvent {
-  id: number;
-  at: string;
-  type: string;
-  attempt: number;
-  message: string;
-}
+export type JobEvent = Schemas["JobEventOut"];
 
-export interface Job {
-  id: number;
-  kind: string;
-  name: string | null;
-  experiment_id: number | null;
-  state: string;
-  cancel_requested: boolean;
-  attempts: number;
-  max_attempts: number;
-  worker_id: string | null;
-  progress: Progress;
-  checkpoint_step: number | null;
-  error: string | null;
-  result: Record<string, any> | null;
-  config: Record<string, any>;
-  source_job_id: number | null;
-  created_at: string;
-  started_at: string | null;
-  finished_at: string | null;
-  heartbeat_at: string | null;
-  run_s: number | null;
-  events?: JobEvent[];
-}
+export type Job = Schemas["JobDetail"];
 
-export interface JobRow {
-  id: number;
-  kind: string;
-  name: string | null;
-  experiment_id: number | null;
-  state: string;
-  cancel_requested: boolean;
-  attempts: number;
-  max_attempts: number;
-  progress: Progress;
-  motion: string | null;
-  created_at: string;
-  run_s: number | null;
-}
+export type JobRow = Schemas["JobRow"];
 
-export interface JobTable {
-  items: JobRow[];
-  total: number;
-  counts: Record<string, number>;
-  kinds: string[];
-}
+export type JobTable = Schemas["JobTable"];
 
-export interface Kind {
-  name: string;
-  description: string;
-  config_schema: Record<string, any>;
-}
+export type Kind = Schemas["KindOut"];
 
-export interface Clip {
-  id: string;
-  job_id: number;
-  name: string;
-  size: number;
-  created_at: string;
-  video_url: string;
-  poster_url: string | null;
-}
+export type Clip = Schemas["ClipOut"];
 
-export interface Checkpoint {
-  id: string;
-  step: number;
-  filename: string;
-  size: number;
-  sha256: string;
-  created_at: string;
-  download_url: string;
-}
+export type Checkpoint = Schemas["CheckpointOut"];
 
-export interface MetricName {
-  name: string;
-  count: number;
-  last_step: number;
-}
+export type MetricName = Schemas["MetricNameOut"];
 
-export interface EvalRecord {
-  name: string;
-  iteration: number | null;
-  samples: number | null;
-  summary: Record<string, number>;
-}
+export type EvalRecord = Schemas["EvalRecord"];
 
 /** A controller shipped in policies/ (GET /api/policies): name it as `reference` (policy:NAME). */
 export interface ShippedPolicy {
@@ -113,14 +40,7 @@ export interface ShippedPolicy {
   problem: string | null;
 }
 
-export interface Motion {
-  name: string;
-  source: string;
-  id: string | null;
-  num_frames: number;
-  duration: number;
-  loop: string;
-}
+export type Motion = Schemas["MotionOut"];
 
 export interface Stats {
   mean: number;
@@ -170,27 +90,9 @@ export interface MotionDetail extends Motion, Figure {
   source_skeleton: Figure | null;
 }
 
-export interface Worker {
-  id: string;
-  hostname: string;
-  pid: number;
-  state: string;
-  concurrency: number;
-  started_at: string;
-  heartbeat_at: string;
-  running_jobs: number[];
-  queues: string[];
-  device: string | null;
-  memory_bytes: number | null;
-}
+export type Worker = Schemas["WorkerOut"];
 
-export interface Experiment {
-  id: number;
-  name: string;
-  tags: string[];
-  notes: string;
-  jobs: Record<string, number>;
-}
+export type Experiment = Schemas["ExperimentOut"];
 
 export class Unauthorized extends Error {}
 
@@ -332,16 +234,7 @@ export async function follow(jobId: number, after: number, h: StreamHandlers, si
   }
 }
 
-/** The figures of a policy's sidecar evaluation (GET /api/policies; null: not measured). */
-export interface PolicyFigures {
-  episodes: number | null;
-  falls: number | null;
-  success_rate: number | null;
-  mpjpe_mm: number | null;
-  pose_error: number | null;
-  dtw_cost: number | null;
-  episode_length: number | null;
-}
+export type PolicyFigures = Schemas["PolicyFigures"];
 
 /** A policy of policies/ as the Policies page lists it: its sidecar, figures and newest clip. */
 export interface PolicyListing extends ShippedPolicy {
@@ -351,19 +244,7 @@ export interface PolicyListing extends ShippedPolicy {
   clip: Clip | null;
 }
 
-/** A trial of a sweep (GET /api/sweeps/{id}): one job at one point of the space and seed. */
-export interface SweepTrial {
-  number: number;
-  params: Record<string, unknown>;
-  seed: number;
-  job_id: number | null;
-  job_state: string | null;
-  state: string;
-  value: number | null;
-  pruned_step: number | null;
-  last_step: number | null;
-  error: string | null;
-}
+export type SweepTrial = Schemas["SweepTrialOut"];
 
 export interface SweepSummary {
   id: number;
@@ -386,14 +267,4 @@ export interface SweepDetail extends SweepSummary {
   importances: Record<string, number>;
 }
 
-/** A group of runs as one curve: mean or IQM with a bootstrap 95 % band. */
-export interface GroupCurve {
-  label: string;
-  params: Record<string, unknown>;
-  job_ids: number[];
-  runs: number;
-  x: number[];
-  center: number[];
-  low: number[];
-  high: number[];
-}
+export type GroupCurve = Schemas["GroupCurve"];

@@ -49,13 +49,13 @@ function Figures({ p }: { p: PolicyListing }) {
   const f = p.figures;
   const hz = p.metadata?.config?.env?.kwargs?.control_hz ?? 30;
   const items: [string, string][] = [
-    ["episodes", num(f.episodes)],
-    ["falls", f.falls === null ? "–" : `${f.falls} of ${f.episodes}`],
-    ["success rate", pct(f.success_rate)],
-    ["MPJPE", f.mpjpe_mm === null ? "–" : `${num(f.mpjpe_mm)} mm`],
-    ["pose error", f.pose_error === null ? "–" : `${num(f.pose_error)} m`],
-    ["DTW", f.dtw_cost === null ? "–" : num(Math.round(f.dtw_cost))],
-    ["episode", f.episode_length === null ? "–" : `${num(f.episode_length)} steps (${(f.episode_length / hz).toFixed(1)} s)`],
+    ["episodes", num(f.episodes ?? null)],
+    ["falls", f.falls == null ? "–" : `${f.falls} of ${f.episodes}`],
+    ["success rate", pct(f.success_rate ?? null)],
+    ["MPJPE", f.mpjpe_mm == null ? "–" : `${num(f.mpjpe_mm)} mm`],
+    ["pose error", f.pose_error == null ? "–" : `${num(f.pose_error)} m`],
+    ["DTW", f.dtw_cost == null ? "–" : num(Math.round(f.dtw_cost))],
+    ["episode", f.episode_length == null ? "–" : `${num(f.episode_length)} steps (${(f.episode_length / hz).toFixed(1)} s)`],
   ];
   return (
     <div class="headline">
