@@ -36,7 +36,7 @@ from sqlalchemy.orm import Session
 
 from backend.models import Checkpoint, Job, MotionUpload
 from mimic.atomic import write_atomic
-from mimic.jobs import get_kind, job_kinds
+from mimic.jobs import get_kind
 from mimic.references import JobOutput, Location, Reference, reference_fields
 
 REFERENCE = re.compile(r"^(upload|checkpoint|job|policy):(.+)$")
@@ -106,15 +106,12 @@ def _resolve_one(s: Session, home: Path, loc: list, kind: str, key: str) -> str:
     return str(path)
 
 
-def resolve(
-    s: Session, home: Path, config: Any, kind: str | None = None, *, allow_paths: bool = False
-) -> Any:
+def resolve(s: Session, home: Path, config: Any, kind: str, *, allow_paths: bool = False) -> Any:
     """The config of a job of kind `kind` with every reference in its reference-typed fields
     replaced by its file's path (and the artifact written there); the inputs of earlier jobs
     (`JobOutput` fields) are checked first. Raises UnknownReference at the field for a
     reference to nothing, an input of a job of the wrong kind or state, and (unless
-    `allow_paths`) a path of a server file. Other fields are left as they are. Without a kind,
-    the fields that any job kind types as references are read."""
+    `allow_paths`) a path of a server file. Other fields are left as they are."""
     found = list(_reference_fields(kind, config))
     out = copy.deepcopy(config)
     done: set[Location] = set()
@@ -138,17 +135,11 @@ def resolve(
     return out
 
 
-def _reference_fields(kind: str | None, config: Any) -> Iterator[tuple[Location, str, Reference]]:
-    """The reference-typed strings of the config (mimic/references.py), once per location."""
-    models = [get_kind(kind).config_model] if kind is not None else [
-        k.config_model for k in job_kinds().values()
-    ]  # fmt: skip
-    seen: set[Location] = set()
-    for model in models:
-        for loc, value, ref in reference_fields(model, config):
-            if loc not in seen and isinstance(value, str):
-                seen.add(loc)
-                yield loc, value, ref
+def _reference_fields(kind: str, config: Any) -> Iterator[tuple[Location, str, Reference]]:
+    """The reference-typed strings of the config (mimic/references.py)."""
+    for loc, value, ref in reference_fields(get_kind(kind).config_model, config):
+        if isinstance(value, str):
+            yield loc, value, ref
 
 
 def _get(config: Any, loc: Location) -> Any:

@@ -13,9 +13,11 @@ def test_missing_artifact_files_are_written_from_the_database(db, tmp_path):
         )
         s.add(upload)
         s.flush()
-        config = references.resolve(s, tmp_path / "api-home", {"motion": "upload:m", "n": 3})
+        config = references.resolve(
+            s, tmp_path / "api-home", {"motion": "upload:m", "seconds": 3}, "render"
+        )
     path = Path(config["motion"])
-    assert path.read_text() == "clip text" and config["n"] == 3
+    assert path.read_text() == "clip text" and config["seconds"] == 3
     path.unlink()
     with db.session() as s:
         references.materialize(s, {"nested": [config]})
