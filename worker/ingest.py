@@ -24,7 +24,7 @@ from backend.db import Database
 from backend.metricstore import insert_metrics
 from backend.models import Checkpoint, Clip, Job, Metric
 from backend.retention import Retention, eval_value, prune
-from mimic.runs.rundir import RunDir, checkpoint_step
+from mimic.runs.rundir import RunDir
 from worker.mp4 import is_complete_mp4
 
 METRICS_CHUNK = 1 << 20  # bytes of metrics.jsonl read by one look
@@ -152,19 +152,17 @@ class RunIngest:
     def checkpoints(self, deadline: float | None = None, newest: int | None = None) -> bool:
         """Store new checkpoints, oldest first, until the deadline; whether all are stored.
         `newest`: only the newest N of them (a stopped run's backlog; the rest never are)."""
-        folder = self.run_dir.checkpoints
-        if not folder.is_dir():
+        if not self.run_dir.checkpoints.is_dir():
             return True
         changed, done = self._score(), True
-        new = []
-        for path in sorted(folder.iterdir()):
-            step = checkpoint_step(path.name)
-            if step is None or path.name in self._checkpoints:
-                continue
-            if self._floor is not None and step <= self._floor:
-                continue  # stored once, then pruned by the retention policy
-            new.append((step, path))
-        for step, path in sorted(new)[-newest:] if newest else sorted(new):
+        new = [
+            (step, path)
+            for step, path in self.run_dir.checkpoint_files()
+            if path.name not in self._checkpoints
+            # stored once, then pruned by the retention policy
+            and (self._floor is None or step > self._floor)
+        ]
+        for step, path in new[-newest:] if newest else new:
             if deadline is not None and time.monotonic() > deadline:
                 done = False
                 break
